@@ -1,0 +1,34 @@
+# One CMake project for everything C and C++: the sim plant (C++17 + Eigen), the
+# firmware core (C11, fixed point) and its Linux port, the CMocka unit tests and the benchmarks.
+# scikit-build-core (pyproject.toml) builds the same project with REMNANT_PYTHON=ON and
+# REMNANT_PYTHON_ONLY=ON to produce the sim's Python extension (remnant._sim).
+cmake_minimum_required(VERSION 3.20)
+project(remnant LANGUAGES C CXX)
+
+option(REMNANT_PYTHON "Build the nanobind Python extension of the sim" OFF)
+option(REMNANT_PYTHON_ONLY "Build only what the Python package needs" OFF)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_subdirectory(sim)
+
+if(REMNANT_PYTHON)
+  add_subdirectory(sim/python)
+endif()
+
+if(NOT REMNANT_PYTHON_ONLY)
+  enable_testing()
+  add_subdirectory(firmware)
+  add_subdirectory(tests/unit)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,5 @@
+import sys
+
+from remnant.cli import main
+
+sys.exit(main())

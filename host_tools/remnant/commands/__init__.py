@@ -1,0 +1,1 @@
+"""Sub-commands of the ``remnant`` CLI (see :mod:`remnant.cli`)."""
