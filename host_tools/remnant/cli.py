@@ -1,18 +1,22 @@
 """The ``remnant`` command line: one sub-command per module in :mod:`remnant.commands`.
 
 Each command module defines ``NAME`` (the sub-command), ``HELP`` (one line), ``add_arguments(parser)``
-and ``run(args) -> int``. Add a module and list it in ``COMMANDS``; nothing else changes.
+and ``run(args) -> int``. Adding a module to ``remnant/commands/`` adds the command; nothing else
+changes (modules whose name starts with ``_`` are helpers, not commands).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 
-#: Sub-command modules, in the order ``remnant --help`` shows them.
-COMMANDS = [
-    "paper",
-]
+from remnant import commands as _commands
+
+
+def command_modules() -> list[str]:
+    """Names of the sub-command modules, sorted."""
+    return sorted(m.name for m in pkgutil.iter_modules(_commands.__path__) if not m.name.startswith("_"))
 
 
 class CliError(Exception):
@@ -22,7 +26,7 @@ class CliError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="remnant", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in command_modules():
         mod = importlib.import_module(f"remnant.commands.{name}")
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
