@@ -24,6 +24,8 @@ add_subdirectory(sim)
 
 if(REMNANT_PYTHON)
   add_subdirectory(sim/python)
+  # The CAN contract travels with the Python package (read by cantools at run time).
+  install(FILES protocol/remnant.dbc DESTINATION remnant COMPONENT python OPTIONAL)
 endif()
 
 if(NOT REMNANT_PYTHON_ONLY)
