@@ -1,0 +1,49 @@
+"""Where the CAN contract (``remnant.dbc``) is found: the one place that knows.
+
+Order: ``$REMNANT_DBC`` (a path, for experiments), the copy installed in the package
+(``remnant/remnant.dbc``, via importlib.resources), then ``<repo>/protocol/remnant.dbc`` when
+running from the source tree.
+"""
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+DBC_NAME = "remnant.dbc"
+SOURCE_TREE_DBC = Path(__file__).resolve().parents[3] / "protocol" / DBC_NAME
+
+
+def dbc_path() -> Path:
+    """Path of the DBC file; raises FileNotFoundError naming every place looked at."""
+    env = os.environ.get("REMNANT_DBC")
+    if env:
+        p = Path(env)
+        if p.is_file():
+            return p
+        raise FileNotFoundError(f"REMNANT_DBC={env} does not exist")
+    tried = []
+    try:
+        res = resources.files("remnant").joinpath(DBC_NAME)
+        if res.is_file():
+            return Path(str(res))
+        tried.append(str(res))
+    except (ModuleNotFoundError, TypeError):  # pragma: no cover - odd installs
+        pass
+    if SOURCE_TREE_DBC.is_file():
+        return SOURCE_TREE_DBC
+    tried.append(str(SOURCE_TREE_DBC))
+    raise FileNotFoundError("remnant.dbc not found (looked at: " + ", ".join(tried) + ")")
+
+
+@lru_cache(maxsize=4)
+def _load(path: str):
+    import cantools
+
+    return cantools.database.load_file(path, database_format="dbc", strict=True)
+
+
+def load_database():
+    """The cantools database of the protocol (cached per path)."""
+    return _load(str(dbc_path()))
