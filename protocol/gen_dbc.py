@@ -64,25 +64,35 @@ NODE_STATES = OrderedDict([
     (2, "ABORTING"),  # ramping every channel to 0 V
     (3, "FAULT"),  # at least one channel faulted, none running
 ])
-# Wire error codes (CommandAck.Result, NodeError.Code): 0 or negative. -1 is not used (libcanard
-# convention: -1 is too often a generic "something failed").
+# Wire error codes (CommandAck.Result, NodeError.Code): 0 or negative. 1..18 are the core's
+# codes (firmware/core/include/remnant/error.h, RM_ERR_*, returned negated) passed through
+# unchanged; 32.. are added by the CAN glue (firmware/can).
 ERRORS = OrderedDict([
     (0, "OK"),
-    (-2, "INVALID_ARGUMENT"),
-    (-3, "BAD_LENGTH"),
-    (-4, "BAD_OPCODE"),
-    (-5, "BAD_CHANNEL"),
-    (-6, "BAD_COUNT"),
-    (-7, "BAD_LAW"),
-    (-8, "BAD_PARAM"),
-    (-9, "BAD_VALUE"),
-    (-10, "BUSY"),
-    (-11, "CHANNEL_FAULT"),
-    (-12, "SENSOR_LOST"),
-    (-13, "TX_OVERFLOW"),
-    (-14, "UNEXPECTED_MEASUREMENT"),
-    (-15, "MEASUREMENT_TIMEOUT"),
-    (-16, "INTERNAL"),
+    (-1, "INVALID_ARGUMENT"),
+    (-2, "DIV_ZERO"),
+    (-3, "TINY_DENOMINATOR"),
+    (-4, "OVERFLOW"),
+    (-5, "BLOB_MAGIC"),
+    (-6, "BLOB_VERSION"),
+    (-7, "BLOB_LEVELS"),
+    (-8, "BLOB_LENGTH"),
+    (-9, "BLOB_CRC"),
+    (-10, "BLOB_MONOTONE"),
+    (-11, "BLOB_A_MAX"),
+    (-12, "BLOB_FORMAT"),
+    (-13, "BLOB_ALIGNMENT"),
+    (-14, "BAD_CHANNEL"),
+    (-15, "BAD_OPCODE"),
+    (-16, "BAD_LAW"),
+    (-17, "BAD_PARAM"),
+    (-18, "STATE"),
+    (-32, "BAD_LENGTH"),
+    (-33, "BAD_COUNT"),
+    (-34, "TX_OVERFLOW"),
+    (-35, "UNEXPECTED_MEASUREMENT"),
+    (-36, "SENSOR_LOST"),
+    (-37, "MEASUREMENT_TIMEOUT"),
 ])
 
 NODE_RULE = ("Listed at its node-0 identifier: ID = base + node, the low 4 bits carry the node "

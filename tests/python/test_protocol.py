@@ -107,7 +107,8 @@ def test_value_tables(db):
     assert [str(cs.get_signal_by_name("Ch6_StopReason").choices[i]) for i in range(6)] == [
         "NONE", "CONVERGED", "ITERATION_CAP", "UNREACHABLE", "FAULT", "STOPPED"]
     res = db.get_message_by_name("CommandAck").get_signal_by_name("Result").choices
-    assert all(int(k) <= 0 for k in res) and -1 not in res
+    assert all(int(k) <= 0 for k in res)
+    assert str(res[-14]) == "BAD_CHANNEL" and str(res[-32]) == "BAD_LENGTH"
 
 
 def test_node_in_id_lookup(db):
