@@ -1,0 +1,228 @@
+/* remnant core: the node controller for up to RM_MAX_CHANNELS channels.
+ *
+ * Passive library (libcanard style): no heap, no float, no I/O, no clock, no mutable globals.
+ * All state lives in the rm_core_t the caller owns (static, ~RM_MAX_CHANNELS * sizeof(rm_channel_t)).
+ * Not thread safe: call every function from one context.
+ *
+ * Port interface (pull):
+ *   - commands in:      rm_core_command(), rm_core_set_targets()
+ *   - measurements in:  rm_core_on_measurement(core, now_us, channel, y)
+ *   - time + drive out: n = rm_core_tick(core, now_us, segs, cap) -> send segs[0..n) as
+ *                       DriveSegments frames (all with slew = rm_core_slew(core)); call it
+ *                       periodically (e.g. every 100..1000 us) and right after a measurement;
+ *   - status out:       rm_core_pop_status() returns the channels whose status changed since
+ *                       they were last popped (ChannelStatus frames); rm_core_summary() for the
+ *                       heartbeat.
+ *
+ * Per-channel state machine (RM_STATE_*, the wire enum):
+ *   IDLE --START--> RESET (waits for a free amplifier, then segments to reset_sign*A_max and
+ *   back to 0) -> PULSE (segments to A_k and back to 0 V; the last carries measure = 1) ->
+ *   AWAIT_MEASUREMENT (until a measurement, or FAULT after timeout_us) -> UPDATE (the law runs
+ *   in the next tick) -> RESET (next pulse) | HOLD (stop_reason CONVERGED / ITERATION_CAP /
+ *   UNREACHABLE / STOPPED) | FAULT.
+ *   HOLD: a measurement with |y - y_d| > reengage, a new target, or START re-engages (RESET).
+ *   STOP: the pulse in progress is finished (and measured), then HOLD / STOPPED; channels not
+ *   yet driven go to HOLD at once. ABORT: every channel in range leaves the drive at once with
+ *   a ramp to 0 V (emitted by the next tick regardless of the amplifier budget) -> IDLE /
+ *   STOPPED. A measurement equal to RM_SENSOR_LOST faults the channel (ramp to 0 V if needed).
+ *   CLEAR_FAULT: FAULT -> IDLE.
+ * Drive timing: a segment from v to v' takes ceil(|v' - v| / slew) + settle_us; the next
+ * segment of that channel is emitted by the first tick after that. At most n_amp channels hold
+ * an amplifier at once (from the reset segment to the measured return to 0 V); free amplifiers
+ * go to waiting channels round robin, so no channel starves; segments are handed out round
+ * robin too when `cap` is smaller than what is due.
+ * Safety: no segment ever leaves +-A_max, and A_max is within the wire range. */
+#ifndef REMNANT_CORE_H
+#define REMNANT_CORE_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "remnant/error.h"
+#include "remnant/fixed.h"
+#include "remnant/law.h"
+#include "remnant/model.h"
+#include "remnant/table.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#ifndef RM_MAX_CHANNELS
+#define RM_MAX_CHANNELS 256
+#endif
+#if RM_MAX_CHANNELS < 1 || RM_MAX_CHANNELS > 1024
+#error "RM_MAX_CHANNELS must be in 1..1024"
+#endif
+
+/* Channel states (wire enum). */
+typedef enum {
+    RM_STATE_IDLE = 0,
+    RM_STATE_RESET = 1,
+    RM_STATE_PULSE = 2,
+    RM_STATE_AWAIT_MEASUREMENT = 3,
+    RM_STATE_UPDATE = 4,
+    RM_STATE_HOLD = 5,
+    RM_STATE_FAULT = 6
+} rm_state_t;
+
+/* NodeCommand opcodes (wire enum). */
+typedef enum {
+    RM_OP_START = 1,
+    RM_OP_STOP = 2,
+    RM_OP_ABORT = 3,
+    RM_OP_QUERY = 4,
+    RM_OP_SELECT_LAW = 5,
+    RM_OP_SET_PARAM = 6,
+    RM_OP_SET_TARGET_ALL = 7,
+    RM_OP_CLEAR_FAULT = 8
+} rm_opcode_t;
+
+/* SET_PARAM parameter ids. Per channel (applied to the command's channel range): */
+#define RM_PARAM_TOL 1U         /* value Q11.20 */
+#define RM_PARAM_REENGAGE 2U    /* value Q11.20 */
+#define RM_PARAM_NOISE_FLOOR 3U /* value Q11.20 */
+#define RM_PARAM_LAMBDA 4U      /* value Q16.16 V per unit */
+#define RM_PARAM_A0 5U          /* value Q20.11 */
+#define RM_PARAM_A1 6U          /* value Q20.11 */
+#define RM_PARAM_MAX_ITER 7U    /* value 1..255 */
+#define RM_PARAM_FALLBACK 8U    /* value RM_FALLBACK_* */
+#define RM_PARAM_GAIN 9U        /* channel model gain, Q16.16, > 0 */
+#define RM_PARAM_OFFSET 10U     /* channel model offset, Q11.20 */
+/* Node wide (the channel range is ignored): */
+#define RM_PARAM_SLEW 32U       /* V/ms, 1..65535 */
+#define RM_PARAM_TIMEOUT_US 33U /* > 0 */
+#define RM_PARAM_N_AMP 34U      /* 1..channels */
+#define RM_PARAM_SETTLE_US 35U  /* >= 0 */
+
+/* A NodeCommand, as decoded by the port. channel_count == 0 means all channels. */
+typedef struct rm_command {
+    uint8_t opcode;         /* rm_opcode_t */
+    uint8_t seq;            /* echoed by the port in CommandAck; unused by the core */
+    uint16_t channel_first;
+    uint16_t channel_count; /* 0 = all */
+    uint8_t law;            /* SELECT_LAW */
+    uint8_t param_id;       /* SET_PARAM */
+    int32_t value;          /* SET_PARAM value, SET_TARGET_ALL target (Q11.20) */
+} rm_command_t;
+
+/* One drive segment: ramp `channel` to `voltage` at `slew`; measure = 1 asks the sensor for the
+ * remnant once the segment has been applied. */
+typedef struct rm_segment {
+    int32_t voltage;  /* Q20.11, |voltage| <= A_max */
+    uint16_t channel;
+    uint16_t slew;    /* V/ms */
+    uint8_t measure;
+} rm_segment_t;
+
+/* One entry of SetTargets. */
+typedef struct rm_target {
+    uint16_t channel;
+    int32_t target; /* Q11.20, within the 22-bit wire range, != RM_SENSOR_LOST */
+} rm_target_t;
+
+typedef struct rm_channel_status {
+    uint16_t channel;
+    uint8_t state;       /* rm_state_t */
+    uint8_t stop_reason; /* rm_stop_reason_t */
+    uint8_t law;         /* rm_law_id_t */
+    uint8_t iteration;   /* pulses applied in the current / last sequence */
+    int32_t amplitude;   /* A_k, Q20.11 */
+    int32_t error;       /* last e_k, Q11.20 */
+    int32_t target;      /* y_d, Q11.20 */
+} rm_channel_status_t;
+
+typedef struct rm_node_summary {
+    uint16_t channels;
+    uint16_t idle, active, holding, faulted; /* active = RESET .. UPDATE */
+    uint16_t amps_in_use;
+} rm_node_summary_t;
+
+/* Node configuration for rm_core_init. */
+typedef struct rm_core_config {
+    const rm_table_t *table; /* default table for every channel (A_max of the node = table->a_max) */
+    uint16_t channels;       /* 1..RM_MAX_CHANNELS */
+    uint16_t n_amp;          /* amplifiers, 1..channels */
+    uint16_t slew;           /* V/ms, >= 1 */
+    uint32_t timeout_us;     /* AWAIT_MEASUREMENT timeout, > 0 */
+    uint32_t settle_us;      /* extra time after each segment */
+} rm_core_config_t;
+
+/* Per-channel state (internal layout; read it through rm_core_channel_status). */
+typedef struct rm_channel {
+    rm_model_t model;
+    rm_law_state_t ls;
+    rm_law_params_t lp;
+    int32_t v_now;      /* last commanded voltage, Q20.11 */
+    int32_t y_meas;     /* last measurement */
+    uint32_t t_due;     /* time the current segment is done (drive) / awaiting began */
+    uint8_t state;      /* rm_state_t */
+    uint8_t stop_reason;
+    uint8_t law;        /* selected law (used from the next START) */
+    uint8_t seg;        /* next segment index of the iteration (0..4) */
+    uint8_t flags;      /* internal */
+} rm_channel_t;
+
+typedef struct rm_core {
+    rm_core_config_t cfg;
+    int32_t a_max;
+    uint16_t amps_in_use;
+    uint16_t rr_amp;    /* round-robin cursor for amplifier grants */
+    uint16_t rr_seg;    /* round-robin cursor for segment hand-out */
+    uint16_t rr_status; /* round-robin cursor for status pops */
+    uint32_t dirty[(RM_MAX_CHANNELS + 31) / 32];
+    rm_channel_t ch[RM_MAX_CHANNELS];
+} rm_core_t;
+
+/* Fill cfg with defaults (table NULL: set it): channels RM_MAX_CHANNELS, n_amp 8, slew 100 V/ms,
+ * timeout 100000 us, settle 0. */
+void rm_core_config_default(rm_core_config_t *cfg);
+
+/* Initialize the node: every channel IDLE at 0 V, law SAFE_SECANT with default parameters,
+ * target 0, model in negative saturation. Validates cfg (table A_max within the wire range). */
+int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg);
+
+/* Give one channel its own table (same A_max as the node's) and/or calibration (gain Q16.16 > 0,
+ * offset Q11.20). Only while the channel is IDLE, HOLD or FAULT (-RM_ERR_STATE). */
+int rm_core_set_channel_model(rm_core_t *core, uint16_t channel, const rm_table_t *table,
+                              int32_t gain, int32_t offset);
+
+/* Execute a NodeCommand. Returns 0 or a negated error; on error NOTHING changes. */
+int rm_core_command(rm_core_t *core, const rm_command_t *cmd);
+
+/* Set targets for a list of channels (SetTargets). All entries are validated first; on error
+ * nothing changes. Effect per channel: stored; HOLD re-engages; an active channel restarts its
+ * law with the new target at its next UPDATE; IDLE / FAULT just store it. */
+int rm_core_set_targets(rm_core_t *core, const rm_target_t *targets, size_t count);
+
+/* A measurement of `channel` (Q11.20). In AWAIT_MEASUREMENT: stored, state UPDATE. In HOLD:
+ * re-engage check. RM_SENSOR_LOST: FAULT. Otherwise ignored (returns -RM_ERR_STATE). */
+int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, int32_t y);
+
+/* Advance to now_us: timeouts, law updates, amplifier grants; writes up to cap segments to out
+ * and returns how many (>= 0), or a negated error. Segments not handed out (cap reached) are
+ * handed out by a later tick. */
+int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap);
+
+/* Status of one channel. */
+int rm_core_channel_status(const rm_core_t *core, uint16_t channel, rm_channel_status_t *out);
+
+/* Statuses of up to cap channels whose status changed since they were last popped (round
+ * robin); clears their dirty bits. Returns the number written. */
+int rm_core_pop_status(rm_core_t *core, rm_channel_status_t *out, size_t cap);
+
+/* Number of channels currently dirty. */
+int rm_core_dirty_count(const rm_core_t *core);
+
+/* Node summary for the heartbeat. */
+int rm_core_summary(const rm_core_t *core, rm_node_summary_t *out);
+
+/* Node slew (V/ms) shared by every segment (DriveSegments frame field). */
+uint16_t rm_core_slew(const rm_core_t *core);
+
+/* The channel's model (e.g. for its predicted output), or NULL for a bad channel. */
+const rm_model_t *rm_core_channel_model(const rm_core_t *core, uint16_t channel);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

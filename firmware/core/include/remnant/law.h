@@ -1,0 +1,116 @@
+/* remnant core: the iterative remnant update laws (integer only), one state per channel.
+ *
+ * The iteration (paper, eq. (general_iterative_remnant_input)): reset to reset_sign * A_max,
+ * pulse to A_k, measure the remnant y_k, e_k = y_k - y_d, choose A_{k+1}. Amplitudes are
+ * Q20.11 = the wire LSB, so a law always uses exactly the amplitude that was applied.
+ *
+ * Reset sign: -1 (reset to -A_max, A in [0, A_max]) unless the target is below the model's
+ * post-reset remnant rho(0, -1); then +1 (mirrored: reset to +A_max, A in [-A_max, 0]).
+ * The remnant curve is non-decreasing in A on both sides.
+ *
+ * Laws (RM_LAW_*, the wire enum):
+ *  BASELINE    A_1 = a0 (mirrored), A_{k+1} = A_k - lambda e_k            (Vasquez et al.)
+ *  NEWTON      A_1 = a0, A_{k+1} = A_k - e_k / rho'_model(A_k)
+ *  SECANT      A_1 = a0, A_2 = a1, A_{k+1} = A_k - (A_k - A_{k-1}) e_k / (y_k - y_{k-1})
+ *              (the paper's; stops with FAULT when y_k == y_{k-1})
+ *  SAFE_SECANT (default) A_1 = rho_model^-1(y_d); a bracket [lo, hi] on the reachable side
+ *              (a measurement below target raises lo, above lowers hi); step: secant through
+ *              the last two points, else (no second point, |y_k - y_{k-1}| <= noise_floor,
+ *              non-positive slope, or the step leaves the open bracket) the fallback: the
+ *              model-slope step if it lands strictly inside the bracket, else bisection.
+ * All laws: amplitudes clamped to the reachable side (within +-A_max); a rounded step of 0
+ * moves 1 LSB against the error.
+ * Stop reasons (RM_STOP_*): CONVERGED once |e_k| <= tol; ITERATION_CAP after max_iter pulses;
+ * UNREACHABLE when the bracket has collapsed to 1 LSB (SAFE_SECANT) or the amplitude is pinned
+ * at the end of the side with the error pointing outwards twice (other laws); FAULT on a
+ * numerical failure (division by zero in SECANT / NEWTON with a zero model slope).
+ * Hold and re-engage: after CONVERGED the channel holds; a later measurement with
+ * |e| > reengage (>= tol) re-engages it (the core does that, see core.h). */
+#ifndef REMNANT_LAW_H
+#define REMNANT_LAW_H
+
+#include <stdint.h>
+#include "remnant/fixed.h"
+#include "remnant/model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Update laws (wire enum). */
+typedef enum {
+    RM_LAW_BASELINE = 0,
+    RM_LAW_NEWTON = 1,
+    RM_LAW_SECANT = 2,
+    RM_LAW_SAFE_SECANT = 3
+} rm_law_id_t;
+#define RM_LAW_COUNT 4
+
+/* Stop reasons (wire enum). */
+typedef enum {
+    RM_STOP_NONE = 0,
+    RM_STOP_CONVERGED = 1,
+    RM_STOP_ITERATION_CAP = 2,
+    RM_STOP_UNREACHABLE = 3,
+    RM_STOP_FAULT = 4,
+    RM_STOP_STOPPED = 5
+} rm_stop_reason_t;
+
+/* Fallback of SAFE_SECANT. */
+#define RM_FALLBACK_SLOPE 0U  /* model-slope step if inside the bracket, else bisection */
+#define RM_FALLBACK_BISECT 1U /* always bisection */
+
+/* Law parameters (per channel). rm_law_params_default() gives the defaults in brackets. */
+typedef struct rm_law_params {
+    int32_t tol;         /* Q11.20, > 0 [1e-3] */
+    int32_t reengage;    /* Q11.20, >= tol [2 * tol] */
+    int32_t noise_floor; /* Q11.20, >= 0: smallest |y_k - y_{k-1}| a secant may divide by [2e-4] */
+    int32_t lambda;      /* Q16.16 volts per output unit, > 0 (BASELINE) [200 V] */
+    int32_t a0;          /* Q20.11, > 0 (first pulse of BASELINE/NEWTON/SECANT; mirrored) [50 V] */
+    int32_t a1;          /* Q20.11, > 0 (second pulse of SECANT) [100 V] */
+    uint8_t max_iter;    /* pulses, 1..255 [20] */
+    uint8_t fallback;    /* RM_FALLBACK_* [RM_FALLBACK_SLOPE] */
+} rm_law_params_t;
+
+/* One channel's law state (caller owned). */
+typedef struct rm_law_state {
+    int32_t target;  /* y_d, Q11.20 */
+    int32_t a;       /* A_k: the amplitude being / last applied, Q20.11 */
+    int32_t y;       /* y_k (valid when k >= 1 and an update ran) */
+    int32_t a_prev;  /* A_{k-1} */
+    int32_t y_prev;  /* y_{k-1} */
+    int32_t lo, hi;  /* bracket (amplitudes), lo <= hi, on the reachable side */
+    int32_t e;       /* last error e_k, Q11.20 */
+    uint8_t law;     /* rm_law_id_t */
+    int8_t reset_sign; /* -1 or +1 */
+    uint8_t k;       /* pulses applied so far */
+    uint8_t flags;   /* internal */
+} rm_law_state_t;
+
+/* The result of one update. */
+typedef struct rm_law_step {
+    int32_t a_next;      /* next amplitude (valid when stop_reason == RM_STOP_NONE) */
+    int32_t e;           /* e_k of the measurement just processed */
+    uint8_t stop_reason; /* RM_STOP_NONE: pulse a_next next; otherwise stop and hold */
+} rm_law_step_t;
+
+/* The defaults, for a table / node with the given A_max (a0, a1 are clamped to it). */
+void rm_law_params_default(rm_law_params_t *p);
+
+/* Check parameters against A_max (Q20.11). 0 or -RM_ERR_BAD_PARAM. */
+int rm_law_params_check(const rm_law_params_t *p, int32_t a_max);
+
+/* Begin an iteration sequence: picks the reset sign and A_1 (written to s->a and *a_first).
+ * target must be inside the wire range. s is fully (re)initialized. */
+int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, const rm_model_t *m,
+                 int32_t target, int32_t *a_first);
+
+/* Process the measurement y (Q11.20) of the pulse s->a: updates s, fills *out. On
+ * RM_STOP_NONE, s->a is the next amplitude (== out->a_next) and s->k was incremented. */
+int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y,
+                  rm_law_step_t *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
