@@ -1,0 +1,195 @@
+"""Request/answer helpers for talking to firmware nodes: commands acknowledged by Seq, targets,
+status queries and heartbeats. Used by the operator commands (set, start, stop, abort, status,
+shape) and the demo.
+
+Every NodeCommand or SetTargets frame is answered by exactly one CommandAck with the same Seq and
+Opcode (64 for SetTargets); no answer within the timeout raises :class:`NoAnswer` ("no answer
+from node 0 on vcan0 within 0.5 s"), a negative Result raises :class:`Rejected`.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+from remnant.can.bus import TxStats, send_message
+from remnant.can.codec import Protocol, protocol
+from remnant.cli import CliError
+
+OPCODES = {"START": 1, "STOP": 2, "ABORT": 3, "QUERY": 4, "SELECT_LAW": 5, "SET_PARAM": 6,
+           "SET_TARGET_ALL": 7, "CLEAR_FAULT": 8, "SET_TARGETS": 64}
+Q20 = 2.0 ** -20  # remnant / target / error (Q11.20)
+Q11 = 1.0 / 2048  # voltage (Q20.11)
+TARGET_MIN, TARGET_MAX = -2.0, 2.0 - Q20
+
+
+class NoAnswer(CliError):
+    pass
+
+
+class Rejected(CliError):
+    def __init__(self, text: str, result: int, detail: int) -> None:
+        super().__init__(text)
+        self.result = result
+        self.detail = detail
+
+
+@dataclass
+class Ack:
+    node: int
+    seq: int
+    opcode: int
+    result: int
+    detail: int
+
+
+def _seq_start() -> int:
+    return (os.getpid() * 37 + int(time.monotonic() * 1000)) & 0xFF
+
+
+class NodeClient:
+    """Talks to nodes on one bus (python-can bus object: socketcan, or virtual in unit tests)."""
+
+    def __init__(self, bus, *, channel_name: str = "vcan0", proto: Protocol | None = None,
+                 timeout: float = 0.5) -> None:
+        self.bus = bus
+        self.name = channel_name
+        self.p = proto or protocol()
+        self.timeout = timeout
+        self.seq = _seq_start()
+        self.tx = TxStats()
+        self._pending: list = []  # frames received while waiting for something else
+
+    # ------------------------------------------------------------ low level
+    def _next_seq(self) -> int:
+        self.seq = (self.seq + 1) & 0xFF
+        return self.seq
+
+    def send(self, name: str, node: int, signals: dict, *, scaling: bool = True) -> None:
+        send_message(self.bus, self.p.encode(name, node, signals, scaling=scaling), self.tx)
+
+    def frames(self, deadline: float):
+        """Decoded frames until ``deadline`` (monotonic); yields :class:`Decoded`."""
+        while True:
+            if self._pending:
+                msg = self._pending.pop(0)
+            else:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return
+                msg = self.bus.recv(timeout=left)
+                if msg is None:
+                    return
+            if msg.is_error_frame or msg.is_extended_id:
+                continue
+            d = self.p.decode(msg, scaling=False)
+            if d is not None:
+                yield d
+
+    def _wait_ack(self, node: int, seq: int, opcode: int, timeout: float, what: str,
+                  collect: list | None = None) -> Ack:
+        deadline = time.monotonic() + timeout
+        for d in self.frames(deadline):
+            if collect is not None and d.name == "ChannelStatus" and d.node == node:
+                collect.append(d)
+            if d.name == "CommandAck" and d.node == node and d.signals["Seq"] == seq \
+                    and d.signals["Opcode"] == opcode:
+                a = Ack(node, seq, opcode, d.signals["Result"], d.signals["Detail"])
+                if a.result < 0:
+                    label = self.p.choices("CommandAck", "Result").get(a.result, str(a.result))
+                    raise Rejected(f"node {node} rejected {what}: {label} (detail {a.detail})",
+                                   a.result, a.detail)
+                return a
+        raise NoAnswer(f"no answer from node {node} on {self.name} within {timeout:g} s ({what})")
+
+    # ------------------------------------------------------------ commands
+    def command(self, node: int, opcode: str | int, *, channel_first: int = 0,
+                channel_count: int = 0, law: int = 0, param_id: int = 0, value: int = 0,
+                timeout: float | None = None, collect: list | None = None) -> Ack:
+        op = OPCODES[opcode] if isinstance(opcode, str) else int(opcode)
+        seq = self._next_seq()
+        self.send("NodeCommand", node, {
+            "Opcode": op, "Seq": seq, "ChannelFirst": channel_first, "ChannelCount": channel_count,
+            "Law": law, "ParamId": param_id, "Value": value}, scaling=False)
+        name = opcode if isinstance(opcode, str) else str(opcode)
+        return self._wait_ack(node, seq, op, self.timeout if timeout is None else timeout, name,
+                              collect)
+
+    def set_targets(self, node: int, targets: Iterable[tuple[int, float]],
+                    timeout: float | None = None) -> list[Ack]:
+        """SetTargets frames (15 targets each), each acked before the next is sent."""
+        items = list(targets)
+        for ch, t in items:
+            if not TARGET_MIN <= t <= TARGET_MAX:
+                raise CliError(f"target {t} of channel {ch} outside [-2, 2)")
+        lay = self.p.fast("SetTargets")
+        acks = []
+        for i in range(0, len(items), lay.n_slots):
+            chunk = items[i:i + lay.n_slots]
+            seq = self._next_seq()
+            slots = [(ch, int(round(t / Q20))) for ch, t in chunk]
+            data = lay.pack({"Seq": seq, "Count": len(chunk)}, slots)
+            import can
+
+            send_message(self.bus, can.Message(arbitration_id=self.p.frame_id("SetTargets", node),
+                                               is_extended_id=False, is_fd=True,
+                                               bitrate_switch=True, data=data), self.tx)
+            acks.append(self._wait_ack(node, seq, OPCODES["SET_TARGETS"],
+                                       self.timeout if timeout is None else timeout,
+                                       f"SetTargets ({len(chunk)} channels from {chunk[0][0]})"))
+        return acks
+
+    def query(self, node: int, first: int = 0, count: int = 0, timeout: float | None = None) -> list[dict]:
+        """QUERY -> ChannelStatus of the addressed channels (count 0 = all), sorted by channel.
+        Each status: channel, state, stop_reason, law, iteration, amplitude (V), error (FS)."""
+        timeout = self.timeout if timeout is None else timeout
+        got: list = []
+        ack = self.command(node, "QUERY", channel_first=first, channel_count=count,
+                           timeout=timeout, collect=got)
+        expected = ack.detail if ack.detail else count
+        statuses: dict[int, dict] = {}
+
+        def take(d):
+            for s in self.p.slots_of("ChannelStatus", d.signals):
+                statuses[s["Channel"]] = {
+                    "channel": s["Channel"], "state": s["State"], "stop_reason": s["StopReason"],
+                    "law": s["Law"], "iteration": s["Iteration"],
+                    "amplitude": s["Amplitude"] * Q11, "error": s["Error"] * Q20}
+
+        for d in got:
+            take(d)
+        deadline = time.monotonic() + timeout
+        while len(statuses) < expected:
+            progressed = False
+            for d in self.frames(deadline):
+                if d.name == "ChannelStatus" and d.node == node:
+                    take(d)
+                    progressed = True
+                    if len(statuses) >= expected:
+                        break
+            if not progressed:
+                break
+        if len(statuses) < expected:
+            raise NoAnswer(f"node {node} on {self.name} sent {len(statuses)} of {expected} "
+                           f"channel states within {timeout:g} s")
+        return [statuses[k] for k in sorted(statuses)]
+
+    def heartbeat(self, node: int, timeout: float = 1.0) -> dict:
+        """The next Heartbeat of ``node`` (raw signals)."""
+        deadline = time.monotonic() + timeout
+        for d in self.frames(deadline):
+            if d.name == "Heartbeat" and d.node == node:
+                return d.signals
+        raise NoAnswer(f"no heartbeat from node {node} on {self.name} within {timeout:g} s")
+
+    def statuses_until(self, deadline: float, sink) -> None:
+        """Feed every ChannelStatus/NodeError/Heartbeat until ``deadline`` into ``sink(decoded)``."""
+        for d in self.frames(deadline):
+            sink(d)
+
+
+def operator_filters(proto: Protocol, nodes: Sequence[int]) -> list[dict]:
+    """Kernel filters for what the host listens to from ``nodes``."""
+    return [{"can_id": proto.frame_id(n_, node), "can_mask": 0x7FF, "extended": False}
+            for n_ in ("CommandAck", "ChannelStatus", "NodeError", "Heartbeat") for node in nodes]

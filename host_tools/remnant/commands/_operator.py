@@ -1,0 +1,74 @@
+"""Shared arguments and connection of the operator commands (set, start, stop, abort, status,
+shape): ``--bus``, ``--node``, ``--timeout`` and channel selection."""
+from __future__ import annotations
+
+import argparse
+import os
+from contextlib import contextmanager
+
+from remnant.cli import CliError
+
+LAWS = {"baseline": 0, "newton": 1, "secant": 2, "safe_secant": 3, "safe-secant": 3}
+
+
+def add_bus_args(p: argparse.ArgumentParser, *, node: bool = True) -> None:
+    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"),
+                   help="CAN FD interface (default $REMNANT_BUS or vcan0)")
+    if node:
+        p.add_argument("--node", type=int, default=0, help="node number 0..15 (default 0)")
+    p.add_argument("--timeout", type=float, default=0.5,
+                   help="seconds to wait for the node's answer (default 0.5)")
+    p.add_argument("--interface", default="socketcan", help=argparse.SUPPRESS)
+
+
+def add_channel_args(p: argparse.ArgumentParser, *, required: bool = False) -> None:
+    g = p.add_mutually_exclusive_group(required=required)
+    g.add_argument("--channel", type=int, help="one channel (local to the node)")
+    g.add_argument("--channels", help="range FIRST-LAST (inclusive), e.g. 0-15")
+    g.add_argument("--all", action="store_true", help="every channel of the node (default)")
+
+
+def channel_range(args) -> tuple[int, int]:
+    """(first, count) of the selected channels; count 0 = all."""
+    if getattr(args, "channel", None) is not None:
+        if not 0 <= args.channel < 1024:
+            raise CliError(f"channel {args.channel} out of range 0..1023")
+        return args.channel, 1
+    if getattr(args, "channels", None):
+        try:
+            a, b = (int(v) for v in args.channels.split("-"))
+        except ValueError:
+            raise CliError(f"--channels must be FIRST-LAST, got {args.channels!r}") from None
+        if not 0 <= a <= b < 1024:
+            raise CliError(f"bad channel range {args.channels}")
+        return a, b - a + 1
+    return 0, 0
+
+
+def check_node(node: int) -> None:
+    if not 0 <= node <= 15:
+        raise CliError(f"node {node} out of range 0..15")
+
+
+@contextmanager
+def connect(args, nodes=None):
+    """A :class:`~remnant.can.client.NodeClient` on ``args.bus`` listening to ``nodes``."""
+    import can
+
+    from remnant.can.bus import open_bus
+    from remnant.can.client import NodeClient, operator_filters
+    from remnant.can.codec import protocol
+
+    nodes = [args.node] if nodes is None else list(nodes)
+    for n in nodes:
+        check_node(n)
+    proto = protocol()
+    filters = operator_filters(proto, nodes)
+    if args.interface == "socketcan":
+        bus = open_bus(args.bus, can_filters=filters)
+    else:
+        bus = can.Bus(interface=args.interface, channel=args.bus, can_filters=filters)
+    try:
+        yield NodeClient(bus, channel_name=args.bus, proto=proto, timeout=args.timeout)
+    finally:
+        bus.shutdown()
