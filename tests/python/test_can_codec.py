@@ -117,4 +117,5 @@ def test_slot_helpers(proto):
 
 def test_choices(proto):
     assert proto.value_of("NodeCommand", "Opcode", "QUERY") == 4
-    assert proto.choices("CommandAck", "Result")[-10] == "BUSY"
+    assert proto.choices("CommandAck", "Result")[0] == "OK"
+    assert proto.value_of("CommandAck", "Result", "BAD_CHANNEL") < 0
