@@ -1,0 +1,149 @@
+#include "remnant/sim/batch_plant.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace remnant::sim {
+
+namespace {
+
+uint64_t mix_seed(uint64_t seed, uint64_t channel) {  // splitmix64 finalizer: one seed per channel
+    uint64_t z = seed + 0x9E3779B97F4A7C15ull * (channel + 1);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+template <class T>
+void require_per_channel(const std::vector<T> &v, int channels, const char *name) {
+    if (!v.empty() && v.size() != static_cast<size_t>(channels))
+        throw std::invalid_argument(std::string("BatchPlant: ") + name + " has " + std::to_string(v.size()) +
+                                    " entries, expected one per channel (" + std::to_string(channels) + ")");
+}
+
+}  // namespace
+
+BatchPlant::BatchPlant(const BatchPlantConfig &cfg)
+    : grid_(cfg.tables.empty() || !cfg.tables[0] ? 1 : cfg.tables[0]->n(), cfg.a_max, cfg.placement),
+      coupling_(cfg.coupling),
+      rows_(cfg.rows),
+      cols_(cfg.cols),
+      noise_sigma_(cfg.noise_sigma),
+      noise_rng_(cfg.seed) {
+    if (cfg.channels < 1) throw std::invalid_argument("BatchPlant: channels must be >= 1");
+    if (cfg.tables.empty()) throw std::invalid_argument("BatchPlant: at least one weight table is needed");
+    for (const EverettPtr &t : cfg.tables)
+        if (!t || t->n() != grid_.n())
+            throw std::invalid_argument("BatchPlant: every weight matrix must be " + std::to_string(grid_.n()) +
+                                        " x " + std::to_string(grid_.n()));
+    require_per_channel(cfg.table_index, cfg.channels, "table_index");
+    require_per_channel(cfg.gain, cfg.channels, "gain");
+    require_per_channel(cfg.offset, cfg.channels, "offset");
+    if (!(noise_sigma_ >= 0.0) || !std::isfinite(noise_sigma_))
+        throw std::invalid_argument("BatchPlant: noise_sigma must be finite and >= 0");
+    if (!std::isfinite(coupling_)) throw std::invalid_argument("BatchPlant: coupling must be finite");
+    if (rows_ == 0 && cols_ == 0) {
+        rows_ = 1;
+        cols_ = cfg.channels;
+    }
+    if (rows_ < 1 || cols_ < 1 || static_cast<long long>(rows_) * cols_ != cfg.channels)
+        throw std::invalid_argument("BatchPlant: rows x cols (" + std::to_string(rows_) + " x " +
+                                    std::to_string(cols_) + ") must equal channels (" +
+                                    std::to_string(cfg.channels) + ")");
+    ops_.reserve(cfg.channels);
+    for (int ch = 0; ch < cfg.channels; ++ch) {
+        const int t = cfg.table_index.empty() ? 0 : cfg.table_index[ch];
+        if (t < 0 || t >= static_cast<int>(cfg.tables.size()))
+            throw std::invalid_argument("BatchPlant: table_index[" + std::to_string(ch) + "] = " + std::to_string(t) +
+                                        " is out of range (" + std::to_string(cfg.tables.size()) + " tables)");
+        ops_.emplace_back(cfg.tables[t], grid_);
+        if (!cfg.gain.empty()) ops_.back().set_gain(cfg.gain[ch]);
+        if (!cfg.offset.empty()) ops_.back().set_offset(cfg.offset[ch]);
+    }
+    volts_.assign(cfg.channels, 0.0);
+    stamp_.assign(cfg.channels, 0);
+}
+
+size_t BatchPlant::checked(int channel) const {
+    if (channel < 0 || channel >= channels())
+        throw std::invalid_argument("channel " + std::to_string(channel) + " is out of range [0, " +
+                                    std::to_string(channels()) + ")");
+    return static_cast<size_t>(channel);
+}
+
+uint32_t BatchPlant::next_stamp() {
+    if (++batch_ == 0) {  // wrapped: forget every old stamp
+        stamp_.assign(stamp_.size(), 0);
+        batch_ = 1;
+    }
+    return batch_;
+}
+
+double BatchPlant::effective_input(size_t ch) const {
+    const int r = static_cast<int>(ch) / cols_, c = static_cast<int>(ch) % cols_;
+    double neighbours = 0.0;
+    if (r > 0) neighbours += volts_[ch - cols_];
+    if (r + 1 < rows_) neighbours += volts_[ch + cols_];
+    if (c > 0) neighbours += volts_[ch - 1];
+    if (c + 1 < cols_) neighbours += volts_[ch + 1];
+    return volts_[ch] + coupling_ * neighbours;
+}
+
+void BatchPlant::apply(const int32_t *channels, const double *volts, size_t count) {
+    // Validate the whole batch first: a rejected batch changes nothing.
+    const uint32_t listed = next_stamp();
+    for (size_t k = 0; k < count; ++k) {
+        const size_t ch = checked(channels[k]);
+        if (!std::isfinite(volts[k]))
+            throw std::invalid_argument("voltage for channel " + std::to_string(ch) + " is not finite");
+        if (stamp_[ch] == listed)
+            throw std::invalid_argument("channel " + std::to_string(ch) + " appears twice in one batch");
+        stamp_[ch] = listed;
+    }
+    for (size_t k = 0; k < count; ++k) volts_[channels[k]] = volts[k];
+    if (coupling_ == 0.0) {
+        for (size_t k = 0; k < count; ++k) ops_[channels[k]].apply(volts[k]);
+        return;
+    }
+    // Coupled: every listed channel and its neighbours see a new (monotone) effective input.
+    const uint32_t affected = next_stamp();
+    auto visit = [&](size_t ch) {
+        if (stamp_[ch] == affected) return;
+        stamp_[ch] = affected;
+        ops_[ch].apply(effective_input(ch));
+    };
+    for (size_t k = 0; k < count; ++k) {
+        const size_t ch = channels[k];
+        const int r = static_cast<int>(ch) / cols_, c = static_cast<int>(ch) % cols_;
+        visit(ch);
+        if (r > 0) visit(ch - cols_);
+        if (r + 1 < rows_) visit(ch + cols_);
+        if (c > 0) visit(ch - 1);
+        if (c + 1 < cols_) visit(ch + 1);
+    }
+}
+
+void BatchPlant::measure(const int32_t *channels, size_t count, double *out) {
+    for (size_t k = 0; k < count; ++k) checked(channels[k]);
+    for (size_t k = 0; k < count; ++k) {
+        out[k] = ops_[channels[k]].output();
+        if (noise_sigma_ > 0.0) out[k] += noise_sigma_ * normal_(noise_rng_);
+    }
+}
+
+void BatchPlant::set_random_interfaces(uint64_t seed, int depth) {
+    for (size_t ch = 0; ch < ops_.size(); ++ch) ops_[ch].set_random_interface(mix_seed(seed, ch), depth);
+    volts_.assign(volts_.size(), 0.0);
+}
+
+void BatchPlant::set_negative_saturation() {
+    for (FastPreisach &op : ops_) op.set_negative_saturation();
+    volts_.assign(volts_.size(), 0.0);
+}
+
+double BatchPlant::remnant(int channel, double A, int reset_sign) const {
+    return ops_[checked(channel)].rho(A, reset_sign);
+}
+
+}  // namespace remnant::sim

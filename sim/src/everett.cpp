@@ -1,0 +1,28 @@
+#include "remnant/sim/everett.hpp"
+
+namespace remnant::sim {
+
+EverettTable::EverettTable(const WeightRef &W) : n_(static_cast<int>(W.rows())), w_(W) {
+    validate_weights(W);
+    const size_t stride = static_cast<size_t>(n_) + 1;
+    c_.assign(stride * stride, 0.0);
+    for (int p = 1; p <= n_; ++p) {
+        double row_prefix = 0.0;  // sum of row p-1 over columns < q
+        for (int q = 1; q <= n_; ++q) {
+            row_prefix += w_(p - 1, q - 1);  // zero above the diagonal (validated)
+            c_[p * stride + q] = c_[(p - 1) * stride + q] + row_prefix;
+        }
+    }
+}
+
+double EverettTable::row_sum(int i, int j0, int j1) const {
+    if (j1 <= j0) return 0.0;
+    return C(i + 1, j1) - C(i, j1) - C(i + 1, j0) + C(i, j0);
+}
+
+double EverettTable::column_sum(int j, int i0, int i1) const {
+    if (i1 <= i0) return 0.0;
+    return C(i1, j + 1) - C(i1, j) - C(i0, j + 1) + C(i0, j);
+}
+
+}  // namespace remnant::sim
