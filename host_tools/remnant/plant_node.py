@@ -1,0 +1,350 @@
+"""The plant simulator node: amplifiers + Preisach actuators + sensor on the CAN bus.
+
+It serves one or more firmware nodes (global channel = node * C + local channel, C channels per
+node) with one :class:`remnant._sim.BatchPlant`. It receives DriveSegments frames (kernel
+filter: only ``0x100 + node`` of the served nodes), applies their segments as batches, and answers
+every ``Measure = 1`` segment with a Measurements frame (up to 15 results, same node, the Seq of
+the DriveSegments frame answered).
+
+Segments of one frame are applied as simultaneous batches of distinct channels (BatchPlant's
+rule); a channel that appears again starts the next batch, and measurements are taken at the end
+of the batch that holds their segment (after the segment, before the channel's next one).
+
+Pacing: a :class:`~remnant.can.pacing.BusClock` accounts every frame the plant sees and sends at
+its worst-case length (CAN FD, BRS, e.g. 1/5 Mbit/s); the plant holds each own frame back until
+its end on the emulated bus, so answers never come faster than physical. ``--unpaced`` answers
+at once (vcan speed) but still reports the bus load the traffic would have been.
+
+Hot path: raw ``recv`` of 72-byte records from the python-can socket, drained in bursts; the
+DriveSegments layout compiled from the DBC (:class:`~remnant.can.codec.FastLayout`, checked
+against cantools by the unit tests); numpy batch decode for bursts; raw ``send`` with ENOBUFS
+retries.
+"""
+from __future__ import annotations
+
+import signal
+import struct
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from remnant.can.bus import CANFD_MTU, RawSender, kernel_filters, pack_fd, recv_records
+from remnant.can.codec import Protocol, protocol
+from remnant.can.pacing import BusClock
+
+RAW_SENSOR_LOST = -(1 << 21)
+_HDR = struct.Struct("=IBB2x")
+
+
+@dataclass
+class PlantStats:
+    frames_rx: int = 0
+    frames_bad: int = 0  # wrong length / node / count
+    segments: int = 0
+    segments_bad: int = 0  # channel outside the node's range
+    batches: int = 0
+    measurements: int = 0
+    frames_tx: int = 0
+    bursts: int = 0
+    max_burst: int = 0
+    paced_wait_s: float = 0.0
+    max_backlog_s: float = 0.0
+    started: float = field(default_factory=time.monotonic)
+    cpu_started: float = field(default_factory=time.process_time)
+
+    def as_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k not in ("started", "cpu_started")}
+        d["elapsed_s"] = time.monotonic() - self.started
+        d["cpu_s"] = time.process_time() - self.cpu_started
+        frames = self.frames_rx + self.frames_tx
+        d["cpu_us_per_frame"] = 1e6 * d["cpu_s"] / frames if frames else 0.0
+        return d
+
+
+class PlantServer:
+    """Protocol logic of the plant, free of I/O: :meth:`handle` turns received DriveSegments
+    records into Measurements records."""
+
+    def __init__(self, plant, *, nodes: list[int], channels_per_node: int,
+                 proto: Protocol | None = None, sensor_lost: set[int] | None = None) -> None:
+        self.plant = plant
+        self.nodes = sorted(nodes)
+        self.C = channels_per_node
+        self.p = proto or protocol()
+        self.drive = self.p.fast("DriveSegments")
+        self.meas = self.p.fast("Measurements")
+        self.drive_base = self.p.base("DriveSegments")
+        self.meas_base = self.p.base("Measurements")
+        self.vscale = self.drive.slot_scale("Voltage")
+        self.rscale = self.meas.slot_scale("Remnant")
+        self.node_ok = np.zeros(16, dtype=bool)
+        self.node_ok[self.nodes] = True
+        self.node_index = {n: i for i, n in enumerate(self.nodes)}
+        self.sensor_lost = set(sensor_lost or ())
+        self.stats = PlantStats()
+        fields = self.drive.slot_fields
+        self._ci, self._mi, self._vi = (fields.index("Channel"), fields.index("Measure"),
+                                        fields.index("Voltage"))
+        self._slots = np.arange(self.drive.n_slots)
+
+    def global_channel(self, node: int, local: int) -> int:
+        return self.node_index[node] * self.C + local
+
+    # ------------------------------------------------------------------ decode
+    def _segments(self, ids: np.ndarray, data: np.ndarray):
+        """Flattened (frame index, node, local channel, measure, volts) of the valid frames."""
+        n = len(ids)
+        nodes = ids & 0xF
+        if n >= 6:
+            d = self.drive.unpack_batch(data)
+            count = np.clip(d["Count"], 0, self.drive.n_slots)
+            bad_count = (d["Count"] < 1) | (d["Count"] > self.drive.n_slots)
+            mask = self._slots[None, :] < count[:, None]
+            frame = np.broadcast_to(np.arange(n)[:, None], mask.shape)[mask]
+            return (frame, nodes[frame], d["Channel"][mask], d["Measure"][mask],
+                    d["Voltage"][mask] * self.vscale, d["Seq"], int(bad_count.sum()))
+        frames, chans, meas, volts, seqs, bad = [], [], [], [], [], 0
+        ci, mi, vi = self._ci, self._mi, self._vi
+        for k in range(n):
+            hdr, slots = self.drive.unpack(data[k].tobytes())
+            seqs.append(hdr["Seq"])
+            if not 1 <= hdr["Count"] <= self.drive.n_slots:
+                bad += 1
+            for s in slots:
+                frames.append(k)
+                chans.append(s[ci])
+                meas.append(s[mi])
+                volts.append(s[vi])
+        frame = np.array(frames, dtype=np.intp)
+        return (frame, nodes[frame], np.array(chans, dtype=np.int64), np.array(meas, dtype=np.int64),
+                np.array(volts, dtype=np.float64) * self.vscale, np.array(seqs), bad)
+
+    # ------------------------------------------------------------------ handle
+    def handle(self, ids: np.ndarray, data: np.ndarray) -> list[tuple[int, bytes]]:
+        """Apply the DriveSegments frames (``ids`` (N,), ``data`` (N, 64) uint8, already checked
+        for length) and return the Measurements frames to send as (can_id, 64-byte data)."""
+        st = self.stats
+        n = len(ids)
+        if n == 0:
+            return []
+        good = self.node_ok[ids & 0xF] & ((ids & 0x7F0) == self.drive_base)
+        if not good.all():
+            st.frames_bad += int((~good).sum())
+            ids, data = ids[good], data[good]
+            n = len(ids)
+            if n == 0:
+                return []
+        st.frames_rx += n
+        frame, node, local, meas, volts, seqs, bad = self._segments(ids, data)
+        st.frames_bad += bad
+        ok = local < self.C
+        if not ok.all():
+            st.segments_bad += int((~ok).sum())
+            frame, node, local, meas, volts = frame[ok], node[ok], local[ok], meas[ok], volts[ok]
+        st.segments += len(frame)
+        if len(frame) == 0:
+            return []
+        gidx = np.fromiter((self.node_index[int(x)] for x in node), dtype=np.int64, count=len(node)) \
+            if len(self.nodes) > 1 else np.zeros(len(node), dtype=np.int64)
+        glob = (gidx * self.C + local).astype(np.int32)
+
+        # batches of distinct channels, in order
+        results: dict[int, list[tuple[int, float]]] = {}  # frame index -> [(local ch, y)]
+        order = glob.tolist()
+        start = 0
+        seen: set[int] = set()
+        cuts = []
+        for i, ch in enumerate(order):
+            if ch in seen:
+                cuts.append((start, i))
+                start = i
+                seen = set()
+            seen.add(ch)
+        cuts.append((start, len(order)))
+        for a, b in cuts:
+            self.plant.apply(glob[a:b], volts[a:b])
+            st.batches += 1
+            m = np.nonzero(meas[a:b])[0] + a
+            if len(m):
+                y = np.asarray(self.plant.measure(glob[m]), dtype=np.float64)
+                for j, yy in zip(m.tolist(), y.tolist()):
+                    results.setdefault(int(frame[j]), []).append((int(local[j]), yy, int(glob[j])))
+        out = []
+        n_slots = self.meas.n_slots
+        for k in sorted(results):
+            res = results[k]
+            can_id = self.meas_base + int(ids[k] & 0xF)
+            seq = int(seqs[k])
+            for i in range(0, len(res), n_slots):
+                chunk = res[i:i + n_slots]
+                slots = []
+                for ch, y, g in chunk:
+                    raw = RAW_SENSOR_LOST if g in self.sensor_lost else \
+                        max(RAW_SENSOR_LOST + 1, min((1 << 21) - 1, int(round(y / self.rscale))))
+                    slots.append((ch, raw))
+                out.append((can_id, self.meas.pack({"Count": len(chunk), "Seq": seq}, slots)))
+                st.measurements += len(chunk)
+        return out
+
+
+def records_to_arrays(records: list[bytes]):
+    """(ids, lens, data) of raw ``struct canfd_frame`` records (classic records are dropped)."""
+    recs = [r for r in records if len(r) == CANFD_MTU]
+    if not recs:
+        return np.zeros(0, np.uint32), np.zeros(0, np.uint8), np.zeros((0, 64), np.uint8)
+    arr = np.frombuffer(b"".join(recs), dtype=np.uint8).reshape(len(recs), CANFD_MTU)
+    ids = arr[:, :4].copy().view("<u4")[:, 0] & 0x1FFFFFFF
+    return ids, arr[:, 4], arr[:, 8:]
+
+
+class PlantNode:
+    """The I/O loop around a :class:`PlantServer` on an open python-can socketcan bus."""
+
+    def __init__(self, bus, server: PlantServer, clock: BusClock, *, channel_name: str = "vcan0",
+                 stats_interval: float = 0.0, out=sys.stderr) -> None:
+        self.bus = bus
+        self.server = server
+        self.clock = clock
+        self.name = channel_name
+        self.tx = RawSender(bus)
+        self.stats_interval = stats_interval
+        self.out = out
+        self.stop = False
+
+    def install_signal_handlers(self) -> None:
+        def handler(signum, frame):
+            self.stop = True
+
+        signal.signal(signal.SIGTERM, handler)
+        signal.signal(signal.SIGINT, handler)
+
+    def serve(self, duration: float = 0.0) -> dict:
+        sock = self.bus.socket
+        srv, clk, st = self.server, self.clock, self.server.stats
+        t_end = time.monotonic() + duration if duration > 0 else float("inf")
+        next_stats = time.monotonic() + self.stats_interval if self.stats_interval > 0 else float("inf")
+        while not self.stop:
+            now = time.monotonic()
+            if now >= t_end:
+                break
+            if now >= next_stats:
+                self.print_stats()
+                next_stats = now + self.stats_interval
+            recs = recv_records(sock, min(0.1, t_end - now), max_frames=512)
+            if not recs:
+                continue
+            now = time.monotonic()
+            st.bursts += 1
+            st.max_burst = max(st.max_burst, len(recs))
+            ids, lens, data = records_to_arrays(recs)
+            st.frames_bad += len(recs) - len(ids)
+            # account for everything seen (FD with BRS as sent by the nodes)
+            if len(ids):
+                if (lens == 64).all():
+                    clk.seen_many(len(ids), 64, now=now)
+                else:
+                    for L in lens.tolist():
+                        clk.seen(L, now=now)
+                ok = lens == srv.drive.length
+                st.frames_bad += int((~ok).sum())
+                replies = srv.handle(ids[ok], data[ok])
+            else:
+                replies = []
+            for can_id, payload in replies:
+                t_done = clk.reserve(len(payload))
+                backlog = t_done - time.monotonic()
+                if backlog > st.max_backlog_s:
+                    st.max_backlog_s = backlog
+                if clk.paced:
+                    st.paced_wait_s += clk.wait_until(t_done)
+                self.tx.send_raw(pack_fd(can_id, payload))
+                st.frames_tx += 1
+        return self.summary()
+
+    def summary(self) -> dict:
+        d = self.server.stats.as_dict()
+        d["enobufs_retries"] = self.tx.stats.enobufs
+        d["bus_load_percent"] = self.clock.load_percent(d["elapsed_s"])
+        d["bus_frames"] = self.clock.frames
+        d["bus_busy_s"] = self.clock.busy
+        d["frames_per_s"] = (d["frames_rx"] + d["frames_tx"]) / max(d["elapsed_s"], 1e-9)
+        return d
+
+    def print_stats(self) -> None:
+        d = self.summary()
+        print(f"plant: rx {d['frames_rx']} tx {d['frames_tx']} seg {d['segments']} "
+              f"meas {d['measurements']} load {d['bus_load_percent']:.1f}% "
+              f"cpu {d['cpu_us_per_frame']:.1f} us/frame", file=self.out, flush=True)
+
+
+# ---------------------------------------------------------------------- building the plant
+@dataclass
+class PlantConfig:
+    nodes: list[int] = field(default_factory=lambda: [0])
+    channels_per_node: int = 256
+    levels: int = 64  # Preisach grid n (n x n)
+    a_max: float = 400.0
+    weights: str = "uniform"  # uniform | gaussian
+    tables: int = 1  # several tables: channels use table (global channel % tables)
+    gain_spread: float = 0.05  # per-channel gain uniform in [1 - s, 1 + s]
+    offset_spread: float = 0.0
+    noise_sigma: float = 1e-4
+    seed: int = 1
+    coupling: float = 0.0
+    interface_depth: int = 6  # random initial interfaces (0: negative saturation)
+    thresholds: str = "centres"
+
+
+def make_weights(kind: str, n: int, k: int, seed: int):
+    """The ``k``-th weight table of the plant (``remnant.weights`` when it exists, else the sim's
+    generators)."""
+    from remnant import _sim
+
+    if kind == "uniform" and k == 0:
+        return _sim.weights_uniform(n)
+    if kind == "uniform":
+        # further tables: mildly different gaussian bumps around the uniform one
+        rng = np.random.default_rng(seed + k)
+        return _gaussian(n, rng)
+    if kind == "gaussian":
+        rng = np.random.default_rng(seed + k)
+        return _gaussian(n, rng)
+    raise ValueError(f"unknown weights {kind!r} (uniform or gaussian)")
+
+
+def _gaussian(n: int, rng):
+    from remnant import _sim
+
+    try:
+        return _sim.weights_gaussian(n, float(rng.uniform(-0.2, 0.2)), float(rng.uniform(0.0, 0.3)),
+                                     float(rng.uniform(0.3, 0.6)), float(rng.uniform(0.2, 0.4)))
+    except TypeError:
+        return _sim.weights_gaussian(n)
+
+
+def build_plant(cfg: PlantConfig):
+    """A BatchPlant for every served channel."""
+    from remnant import _sim
+    from remnant.shapes import grid_shape
+
+    total = len(cfg.nodes) * cfg.channels_per_node
+    tables = [make_weights(cfg.weights, cfg.levels, k, cfg.seed) for k in range(max(1, cfg.tables))]
+    rng = np.random.default_rng(cfg.seed)
+    gain = (1.0 + rng.uniform(-cfg.gain_spread, cfg.gain_spread, total)).tolist()
+    offset = rng.uniform(-cfg.offset_spread, cfg.offset_spread, total).tolist() \
+        if cfg.offset_spread else [0.0] * total
+    rows, cols = grid_shape(cfg.channels_per_node)
+    kwargs = dict(channels=total, weights=tables if len(tables) > 1 else tables[0],
+                  table_index=[i % len(tables) for i in range(total)], gain=gain, offset=offset,
+                  a_max=cfg.a_max, thresholds=cfg.thresholds, noise_sigma=cfg.noise_sigma,
+                  seed=cfg.seed, coupling=cfg.coupling, rows=rows * len(cfg.nodes), cols=cols)
+    plant = _sim.BatchPlant(**kwargs)
+    if cfg.interface_depth > 0:
+        plant.set_random_interfaces(cfg.seed, cfg.interface_depth)
+    return plant
+
+
+def plant_filters(proto: Protocol, nodes: list[int]) -> list[dict]:
+    return kernel_filters([proto.base("DriveSegments")], nodes=nodes)
