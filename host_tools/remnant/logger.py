@@ -1,0 +1,140 @@
+"""The bus logger: every frame on the bus to a python-can log file, nothing dropped unnoticed.
+
+The writer is chosen by the file suffix (python-can's ``can.Logger``: ``.blf .asc .log``
+(candump) ``.csv .trc .txt .mf4``, optionally ``.gz``); ``rotate_mb`` uses
+``can.SizedRotatingLogger``. Frames are read with ``recvmsg`` straight from the socket python-can
+opened (CAN FD, a large receive buffer) with two ancillary fields: the kernel receive timestamp
+(SO_TIMESTAMPNS) and the socket's drop counter (SO_RXQ_OVFL: frames the kernel discarded
+because this socket's receive queue was full). python-can's own ``recv`` does not ask for
+SO_RXQ_OVFL, so the logger builds the :class:`can.Message` itself. The summary compares the
+frames written with the kernel's drop counter and the interface's counters.
+"""
+from __future__ import annotations
+
+import select
+import signal
+import socket
+import struct
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from remnant.can.bus import (CAN_EFF_FLAG, CAN_ERR_FLAG, CAN_RTR_FLAG, CANFD_BRS, CANFD_ESI, CANFD_MTU,
+                             SO_RXQ_OVFL, interface_stats, open_bus)
+
+_TS = struct.Struct("@qq")  # struct timespec on 64-bit Linux
+_U32 = struct.Struct("@I")
+_ANC = socket.CMSG_SPACE(_TS.size) + socket.CMSG_SPACE(_U32.size)
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+
+
+@dataclass
+class LogStats:
+    frames: int = 0
+    fd_frames: int = 0
+    error_frames: int = 0
+    kernel_drops: int = 0  # SO_RXQ_OVFL (cumulative for this socket)
+    drops_reachable: bool = False
+    started: float = field(default_factory=time.monotonic)
+    iface_before: dict = field(default_factory=dict)
+    iface_after: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k != "started"}
+        d["elapsed_s"] = time.monotonic() - self.started
+        return d
+
+
+def make_writer(path: str | Path, rotate_mb: float = 0.0):
+    import can
+
+    path = Path(path)
+    if path.parent and not path.parent.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    if rotate_mb and rotate_mb > 0:
+        return can.SizedRotatingLogger(str(path), max_bytes=int(rotate_mb * 1024 * 1024))
+    return can.Logger(str(path))
+
+
+class BusLogger:
+    def __init__(self, channel: str, path: str | Path, *, rotate_mb: float = 0.0,
+                 rcvbuf: int = 32 << 20, can_filters=None) -> None:
+        self.channel = channel
+        self.path = Path(path)
+        self.stats = LogStats()
+        self.stop = False
+        self.bus = open_bus(channel, can_filters=can_filters, rcvbuf=rcvbuf)
+        self.sock: socket.socket = self.bus.socket
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+            self.stats.drops_reachable = True
+        except OSError:
+            self.stats.drops_reachable = False
+        self.stats.iface_before = interface_stats(channel)
+        self.writer = make_writer(path, rotate_mb)
+
+    def install_signal_handlers(self) -> None:
+        def handler(signum, frame):
+            self.stop = True
+
+        signal.signal(signal.SIGTERM, handler)
+        signal.signal(signal.SIGINT, handler)
+
+    def _message(self, cf: bytes, anc):
+        import can
+
+        ts = None
+        for level, typ, data in anc:
+            if level == socket.SOL_SOCKET and typ == _SO_TIMESTAMPNS:
+                s, ns = _TS.unpack_from(data)
+                ts = s + ns * 1e-9
+            elif level == socket.SOL_SOCKET and typ == SO_RXQ_OVFL:
+                self.stats.kernel_drops = _U32.unpack_from(data)[0]
+        can_id, length, flags = struct.unpack_from("=IBB", cf)
+        is_fd = len(cf) == CANFD_MTU
+        eff = bool(can_id & CAN_EFF_FLAG)
+        err = bool(can_id & CAN_ERR_FLAG)
+        return can.Message(
+            timestamp=ts if ts is not None else time.time(), channel=self.channel,
+            arbitration_id=can_id & (0x1FFFFFFF if eff else 0x7FF), is_extended_id=eff,
+            is_remote_frame=bool(can_id & CAN_RTR_FLAG), is_error_frame=err, is_fd=is_fd,
+            bitrate_switch=bool(flags & CANFD_BRS) if is_fd else False,
+            error_state_indicator=bool(flags & CANFD_ESI) if is_fd else False,
+            dlc=length, data=cf[8:8 + length], is_rx=True)
+
+    def run(self, duration: float = 0.0, count: int = 0, on_ready=None) -> dict:
+        sock, writer, st = self.sock, self.writer, self.stats
+        recvmsg = sock.recvmsg
+        t_end = time.monotonic() + duration if duration > 0 else float("inf")
+        if on_ready:
+            on_ready()
+        try:
+            while not self.stop and (count <= 0 or st.frames < count):
+                left = t_end - time.monotonic()
+                if left <= 0:
+                    break
+                r, _, _ = select.select([sock], [], [], min(left, 0.1))
+                if not r:
+                    continue
+                for _ in range(1024):  # drain
+                    try:
+                        cf, anc, _flags, _addr = recvmsg(CANFD_MTU, _ANC, socket.MSG_DONTWAIT)
+                    except (BlockingIOError, InterruptedError):
+                        break
+                    msg = self._message(cf, anc)
+                    writer(msg)
+                    st.frames += 1
+                    st.fd_frames += msg.is_fd
+                    st.error_frames += msg.is_error_frame
+                    if 0 < count <= st.frames:
+                        break
+        finally:
+            self.close()
+        return st.as_dict()
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.stop()
+            self.writer = None
+            self.stats.iface_after = interface_stats(self.channel)
+            self.bus.shutdown()
