@@ -152,6 +152,7 @@ typedef struct rm_channel {
     rm_model_t model;
     rm_law_state_t ls;
     rm_law_params_t lp;
+    int32_t target;     /* y_d, Q11.20 (the law copies it at each begin) */
     int32_t v_now;      /* last commanded voltage, Q20.11 */
     int32_t y_meas;     /* last measurement */
     uint32_t t_due;     /* time the current segment is done (drive) / awaiting began */

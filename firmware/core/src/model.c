@@ -1,0 +1,323 @@
+/* remnant core: per-channel Preisach model, fixed point. See model.h for the mathematics. */
+#include "remnant/model.h"
+
+#define POS_ONE ((int32_t)1 << RM_POS_FRAC_BITS)
+#define LAST_POS ((int32_t)(RM_MODEL_LEVELS - 1) << RM_POS_FRAC_BITS)
+
+/* Grid position of a voltage, Q16.16 cells, clamped to [0, n-1]; exact at +-A_max. */
+static int32_t pos_of(const rm_table_t *t, int32_t v)
+{
+    if (v <= -t->a_max) {
+        return 0;
+    }
+    if (v >= t->a_max) {
+        return LAST_POS;
+    }
+    const int64_t p = ((int64_t)(v + t->a_max) * t->pos_mul + ((int64_t)1 << 15)) >> 16;
+    return p > LAST_POS ? LAST_POS : (int32_t)p;
+}
+
+/* Split a position into cell index (0..n-2) and fraction (0..POS_ONE). */
+static void split(int32_t p, unsigned *cell, int32_t *frac)
+{
+    int32_t c = p >> RM_POS_FRAC_BITS;
+    int32_t f = p & (POS_ONE - 1);
+    if (c >= RM_MODEL_LEVELS - 1) {
+        c = RM_MODEL_LEVELS - 2;
+        f = POS_ONE;
+    }
+    *cell = (unsigned)c;
+    *frac = f;
+}
+
+/* E at grid positions pa >= pb, Q1.30. */
+static int32_t everett_pos(const rm_table_t *t, int32_t pa, int32_t pb)
+{
+    if (pa <= pb) {
+        return 0;
+    }
+    unsigned I, J;
+    int32_t fa, fb;
+    split(pa, &I, &fa);
+    split(pb, &J, &fb);
+    if (fb == POS_ONE) { /* pb at the last node: pa == pb handled above */
+        return 0;
+    }
+    if (I == J) {
+        const int64_t d = rm_table_at(t, I + 1U, I);
+        const int64_t dp = (int64_t)fa - fb; /* 0 < dp <= POS_ONE */
+        const int64_t sq = (dp * dp) >> 2;   /* Q30 */
+        return (int32_t)rm_shr_round64(d * sq, 30);
+    }
+    const int64_t f00 = rm_table_at(t, I, J);
+    const int64_t f10 = rm_table_at(t, I + 1U, J);
+    const int64_t f01 = rm_table_at(t, I, J + 1U);
+    const int64_t f11 = rm_table_at(t, I + 1U, J + 1U);
+    const int64_t g0 = (f00 << 16) + (f10 - f00) * fa; /* Q46 at beta node J */
+    const int64_t g1 = (f01 << 16) + (f11 - f01) * fa; /* Q46 at beta node J+1 */
+    const int64_t g0r = rm_shr_round64(g0, 16), g1r = rm_shr_round64(g1, 16);
+    int64_t acc = (g0r << 16) + (g1r - g0r) * fb; /* Q46 */
+    const int64_t dI = rm_table_at(t, I + 1U, I);
+    const int64_t dJ = rm_table_at(t, J + 1U, J);
+    const int64_t qa = ((int64_t)fa * (POS_ONE - fa)) >> 2; /* Q30 */
+    const int64_t qb = ((int64_t)fb * (POS_ONE - fb)) >> 2;
+    acc -= rm_shr_round64(dI * qa + dJ * qb, 14); /* Q60 -> Q46 */
+    return rm_sat32(rm_shr_round64(acc, 16));
+}
+
+int32_t rm_everett(const rm_table_t *t, int32_t alpha, int32_t beta)
+{
+    return everett_pos(t, pos_of(t, alpha), pos_of(t, beta));
+}
+
+/* dE/dalpha (sel 0) or dE/dbeta (sel 1) at positions, Q1.30 per cell, upper-right sided. */
+static int64_t everett_dpos(const rm_table_t *t, int32_t pa, int32_t pb, int sel)
+{
+    unsigned I, J;
+    int32_t fa, fb;
+    split(pa, &I, &fa);
+    split(pb, &J, &fb);
+    if (fa == POS_ONE && pa < LAST_POS) {
+        I++;
+        fa = 0;
+    }
+    if (fb == POS_ONE) {
+        return 0; /* beta at the last node: nothing above it */
+    }
+    if (pa < pb) {
+        return 0;
+    }
+    if (I == J) {
+        const int64_t d = rm_table_at(t, I + 1U, I);
+        const int64_t dp = (int64_t)fa - fb; /* Q16 */
+        const int64_t v = rm_shr_round64(2 * d * dp, 16);
+        return sel == 0 ? v : -v;
+    }
+    const int64_t f00 = rm_table_at(t, I, J);
+    const int64_t f10 = rm_table_at(t, I + 1U, J);
+    const int64_t f01 = rm_table_at(t, I, J + 1U);
+    const int64_t f11 = rm_table_at(t, I + 1U, J + 1U);
+    if (sel == 0) {
+        const int64_t dI = rm_table_at(t, I + 1U, I);
+        const int64_t v = (f10 - f00) * (POS_ONE - fb) + (f11 - f01) * fb - dI * (POS_ONE - 2 * (int64_t)fa);
+        return rm_shr_round64(v, 16);
+    }
+    const int64_t dJ = rm_table_at(t, J + 1U, J);
+    const int64_t v = (f01 - f00) * (POS_ONE - fa) + (f11 - f10) * fa - dJ * (POS_ONE - 2 * (int64_t)fb);
+    return rm_shr_round64(v, 16);
+}
+
+static int32_t total(const rm_table_t *t) { return rm_table_at(t, RM_MODEL_LEVELS - 1U, 0U); }
+
+static int32_t norm_to_y(const rm_model_t *m, int32_t yn)
+{
+    const int64_t v = rm_shr_round64((int64_t)yn * m->gain, RM_EV_FRAC_BITS + RM_GAIN_FRAC_BITS - RM_Y_FRAC_BITS);
+    return rm_sat32(v + m->offset);
+}
+
+int rm_model_init(rm_model_t *m, const rm_table_t *table, int32_t channel_gain, int32_t channel_offset)
+{
+    if (m == NULL || table == NULL || table->everett == NULL || channel_gain <= 0) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    const int64_t g = rm_shr_round64((int64_t)table->gain * channel_gain, RM_GAIN_FRAC_BITS);
+    if (g <= 0 || g > INT32_MAX) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    m->table = table;
+    m->gain = (int32_t)g;
+    m->offset = rm_sat32((int64_t)table->offset + channel_offset);
+    m->pts[0] = -table->a_max;
+    m->n = 1;
+    m->y = -total(table);
+    m->y_prev = m->y;
+    m->merges = 0;
+    for (unsigned i = 1; i < RM_MODEL_DEPTH; i++) {
+        m->pts[i] = 0;
+    }
+    return 0;
+}
+
+/* Signed contribution of the segment a -> b (twice E, sign of the direction), Q1.30. */
+static int64_t seg_contrib(const rm_table_t *t, int32_t a, int32_t b)
+{
+    if (b > a) {
+        return 2 * (int64_t)rm_everett(t, b, a);
+    }
+    return -2 * (int64_t)rm_everett(t, a, b);
+}
+
+static int32_t d32(int32_t a, int32_t b) { return a > b ? a - b : b - a; }
+
+int rm_model_apply(rm_model_t *m, int32_t u)
+{
+    if (m == NULL || m->table == NULL) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    const rm_table_t *t = m->table;
+    if (u > t->a_max || u < -t->a_max) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    unsigned n = m->n;
+    const int32_t last = m->pts[n - 1U];
+    if (u == last) {
+        return 0;
+    }
+    if (n == 1U) {
+        m->pts[1] = u;
+        m->n = 2;
+        m->y_prev = m->y;
+        m->y = rm_sat32(m->y_prev + seg_contrib(t, m->pts[0], u));
+        return 0;
+    }
+    const int rising = m->pts[n - 1U] > m->pts[n - 2U];
+    const int continuing = rising ? (u > last) : (u < last);
+    int64_t yp = m->y_prev;
+    if (continuing) {
+        m->pts[n - 1U] = u;
+    } else {
+        if (n == RM_MODEL_DEPTH) {
+            /* Merge the innermost stored pair (pts[n-3], pts[n-2]); pts[n-1] stays. */
+            yp -= seg_contrib(t, m->pts[n - 3U], m->pts[n - 2U]);
+            yp -= seg_contrib(t, m->pts[n - 4U], m->pts[n - 3U]);
+            m->pts[n - 3U] = m->pts[n - 1U];
+            n -= 2U;
+            yp += seg_contrib(t, m->pts[n - 2U], m->pts[n - 1U]);
+            if (m->merges < 255U) {
+                m->merges++;
+            }
+        } else {
+            yp = m->y; /* output at the new extremum = output now */
+        }
+        m->pts[n] = u;
+        n++;
+    }
+    /* Wipe out: while the last segment is at least as long as the one before it. */
+    while (n >= 3U && d32(m->pts[n - 1U], m->pts[n - 2U]) >= d32(m->pts[n - 2U], m->pts[n - 3U])) {
+        if (n == 3U) {
+            /* back to saturation at pts[0] (= u = +-A_max) */
+            m->pts[0] = m->pts[2];
+            n = 1U;
+            m->n = 1;
+            m->y = m->pts[0] > 0 ? total(t) : -total(t);
+            m->y_prev = m->y;
+            return 0;
+        }
+        yp -= seg_contrib(t, m->pts[n - 3U], m->pts[n - 2U]);
+        yp -= seg_contrib(t, m->pts[n - 4U], m->pts[n - 3U]);
+        m->pts[n - 3U] = m->pts[n - 1U];
+        n -= 2U;
+    }
+    m->n = (uint8_t)n;
+    m->y_prev = rm_sat32(yp);
+    m->y = rm_sat32(yp + seg_contrib(t, m->pts[n - 2U], m->pts[n - 1U]));
+    return 0;
+}
+
+int32_t rm_model_output(const rm_model_t *m)
+{
+    if (m == NULL || m->table == NULL) {
+        return 0;
+    }
+    return norm_to_y(m, m->y);
+}
+
+static int side_ok(const rm_model_t *m, int32_t A, int reset_sign)
+{
+    if (m == NULL || m->table == NULL) {
+        return 0;
+    }
+    if (reset_sign == -1) {
+        return A >= 0 && A <= m->table->a_max;
+    }
+    if (reset_sign == 1) {
+        return A <= 0 && A >= -m->table->a_max;
+    }
+    return 0;
+}
+
+/* Normalized remnant after the reset and the pulse to A, Q1.30 (as int64, unsaturated). */
+static int64_t rho_norm(const rm_table_t *t, int32_t A, int reset_sign)
+{
+    const int32_t pa = pos_of(t, A), pz = pos_of(t, 0);
+    if (reset_sign < 0) {
+        return -(int64_t)total(t) + 2 * (int64_t)everett_pos(t, pa, 0) - 2 * (int64_t)everett_pos(t, pa, pz);
+    }
+    return (int64_t)total(t) - 2 * (int64_t)everett_pos(t, LAST_POS, pa) + 2 * (int64_t)everett_pos(t, pz, pa);
+}
+
+int rm_model_rho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *y)
+{
+    if (y == NULL || !side_ok(m, A, reset_sign)) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    *y = norm_to_y(m, rm_sat32(rho_norm(m->table, A, reset_sign)));
+    return 0;
+}
+
+int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope)
+{
+    if (slope == NULL || !side_ok(m, A, reset_sign)) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    const rm_table_t *t = m->table;
+    const int32_t pa = pos_of(t, A), pz = pos_of(t, 0);
+    int64_t d; /* Q1.30 per cell */
+    if (reset_sign < 0) {
+        d = 2 * (everett_dpos(t, pa, 0, 0) - everett_dpos(t, pa, pz, 0));
+    } else {
+        d = 2 * (everett_dpos(t, pz, pa, 1) - everett_dpos(t, LAST_POS, pa, 1));
+    }
+    const int64_t s = rm_shr_round64(d * t->pos_mul, 27);                        /* Q8.24 per volt */
+    *slope = rm_sat32(rm_shr_round64(s * m->gain, RM_GAIN_FRAC_BITS));
+    return 0;
+}
+
+int rm_model_rho_inv(const rm_model_t *m, int32_t y, int reset_sign, int32_t *A)
+{
+    if (A == NULL || !side_ok(m, 0, reset_sign)) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    const rm_table_t *t = m->table;
+    /* Compare in the normalized domain: rho(A) >= y  <=>  rho_norm(A) >= yn (gain > 0). */
+    if (reset_sign < 0) {
+        int32_t lo = 0, hi = t->a_max;
+        if (norm_to_y(m, rm_sat32(rho_norm(t, 0, -1))) >= y) {
+            *A = 0;
+            return 0;
+        }
+        if (norm_to_y(m, rm_sat32(rho_norm(t, hi, -1))) < y) {
+            *A = hi;
+            return 0;
+        }
+        while (hi - lo > 1) { /* rho(lo) < y <= rho(hi) */
+            const int32_t mid = lo + (hi - lo) / 2;
+            if (norm_to_y(m, rm_sat32(rho_norm(t, mid, -1))) >= y) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        *A = hi;
+        return 0;
+    }
+    int32_t lo = -t->a_max, hi = 0;
+    if (norm_to_y(m, rm_sat32(rho_norm(t, 0, 1))) <= y) {
+        *A = 0;
+        return 0;
+    }
+    if (norm_to_y(m, rm_sat32(rho_norm(t, lo, 1))) > y) {
+        *A = lo;
+        return 0;
+    }
+    while (hi - lo > 1) { /* rho(lo) <= y < rho(hi) */
+        const int32_t mid = lo + (hi - lo) / 2;
+        if (norm_to_y(m, rm_sat32(rho_norm(t, mid, 1))) <= y) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    *A = lo;
+    return 0;
+}
