@@ -1,0 +1,125 @@
+/* remnant CAN glue: frames <-> the controller core (firmware/core), portable.
+ *
+ * No I/O, no heap, no clock, no float, no mutable globals: all state is in the rm_can_glue_t
+ * the caller owns; time (microseconds, wrapping uint32) comes in as an argument. A port (Linux
+ * SocketCAN, an MCU's CAN FD driver) feeds every received frame to rm_can_handle_frame() and
+ * sends what rm_can_poll_tx() gives it, as CAN FD frames with bit-rate switch.
+ * The frame layouts come from protocol/remnant.dbc through the generated protocol/c/remnant_can.c.
+ *
+ * Receive (frames addressed to this node: id & 0x00F == node; others are ignored):
+ *   NodeCommand   -> rm_core_command() (QUERY is served here) -> one CommandAck
+ *   SetTargets    -> rm_core_set_targets() -> one CommandAck (opcode 64)
+ *   Measurements  -> rm_core_on_measurement() per slot; problems -> NodeError
+ * Malformed frames (wrong length, count outside 1..slots, channel out of range, reserved
+ * opcode) are answered with a negative CommandAck (if the frame's seq is readable) or a
+ * NodeError, and change nothing.
+ * Transmit (rm_can_poll_tx, one frame per call, highest priority first):
+ *   CommandAck / NodeError (queued by the receive side), Heartbeat when due (every 100 ms),
+ *   DriveSegments (from rm_core_tick(): up to 15 segments per frame, one slew per frame),
+ *   ChannelStatus (QUERY answers, then the channels the core reports as changed; up to 7 per
+ *   frame). Drive and status frames alternate when both are waiting.
+ * Back-pressure: the core is ticked only when the previous batch of segments has been taken,
+ * so a port that cannot send simply stops calling rm_can_poll_tx and nothing is lost.
+ * Shutdown: rm_can_shutdown() aborts every channel (ramp to 0 V); rm_can_stopped() says when
+ * every channel's last drive segment was 0 V and nothing is left to send. */
+#ifndef REMNANT_CAN_GLUE_H
+#define REMNANT_CAN_GLUE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "remnant/can/frame.h"
+#include "remnant/core.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RM_CAN_PROTOCOL_VERSION 1U
+#define RM_CAN_HEARTBEAT_US 100000U
+#define RM_CAN_SEGS_PER_FRAME 15U
+#define RM_CAN_TARGETS_PER_FRAME 15U
+#define RM_CAN_MEAS_PER_FRAME 15U
+#define RM_CAN_STATUS_PER_FRAME 7U
+#ifndef RM_CAN_TXQ_LEN
+#define RM_CAN_TXQ_LEN 32U /* queued CommandAck / NodeError frames */
+#endif
+#define RM_CAN_OPCODE_SET_TARGETS 64U /* CommandAck.Opcode answering a SetTargets frame */
+#define RM_CAN_NO_CHANNEL 0xFFFFU     /* NodeError.Channel when no channel is concerned */
+
+/* Error codes added by the glue (negated on the wire like the core's RM_ERR_*). */
+enum {
+    RM_CAN_ERR_BAD_LENGTH = 32,
+    RM_CAN_ERR_BAD_COUNT = 33,
+    RM_CAN_ERR_TX_OVERFLOW = 34,
+    RM_CAN_ERR_UNEXPECTED_MEASUREMENT = 35,
+    RM_CAN_ERR_SENSOR_LOST = 36,
+    RM_CAN_ERR_MEASUREMENT_TIMEOUT = 37
+};
+
+/* Heartbeat.State */
+enum { RM_CAN_NODE_IDLE = 0, RM_CAN_NODE_RUNNING = 1, RM_CAN_NODE_ABORTING = 2, RM_CAN_NODE_FAULT = 3 };
+
+typedef struct rm_can_counters {
+    uint32_t rx_frames;       /* frames addressed to this node */
+    uint32_t rx_ignored;      /* frames for other nodes / other messages */
+    uint32_t rx_malformed;    /* rejected: length, count, channel, opcode */
+    uint32_t tx_frames;       /* frames handed out by rm_can_poll_tx */
+    uint32_t tx_segments;     /* drive segments handed out */
+    uint32_t dropped;         /* ack/error frames lost to a full queue + drops the port reported */
+} rm_can_counters_t;
+
+typedef struct rm_can_glue {
+    uint8_t node;
+    uint16_t channels;
+    /* time */
+    uint32_t last_now;
+    uint64_t uptime_us;
+    uint32_t next_heartbeat;
+    /* ack / error queue (ring) */
+    rm_can_frame_t q[RM_CAN_TXQ_LEN];
+    uint8_t q_head, q_len;
+    uint32_t overflow_unreported; /* drops not yet reported by a TX_OVERFLOW NodeError */
+    /* segments taken from the core, not yet packed */
+    rm_segment_t seg[RM_CAN_SEGS_PER_FRAME];
+    uint8_t seg_pos, seg_len;
+    uint8_t drive_seq;
+    uint8_t core_idle;            /* last rm_core_tick() returned no segment */
+    /* QUERY answers in progress */
+    uint16_t query_next, query_left;
+    uint8_t prefer_status;        /* fairness between drive and status frames */
+    uint8_t shutting_down;
+    int32_t v_last[RM_MAX_CHANNELS]; /* last voltage sent to each channel, Q20.11 */
+    rm_can_counters_t count;
+} rm_can_glue_t;
+
+/* Set up for node 0..15 with `channels` channels (1..RM_MAX_CHANNELS, as the core was
+ * initialized with). The first heartbeat is due at once. */
+int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t now_us);
+
+/* The identifiers this node receives (for hardware / kernel filters): writes up to cap ids
+ * (NodeCommand, SetTargets, Measurements of this node) and returns how many (3). */
+size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap);
+
+/* One received frame (any id: frames not addressed to this node are ignored, returning 0).
+ * Returns 0 when handled, or the negated error that was reported for it. */
+int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint32_t id,
+                        const uint8_t *data, uint8_t len);
+
+/* The next frame to send: 1 and *out filled, or 0 when there is nothing to send now. */
+int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_frame_t *out);
+
+/* The port could not send n frames it had taken (counted into Heartbeat.FramesDropped). */
+void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n);
+
+/* Begin the shutdown: ABORT every channel (ramp to 0 V); the heartbeat reports ABORTING. */
+int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us);
+
+/* 1 once, after rm_can_shutdown, every channel's last drive segment was 0 V and nothing is
+ * queued (call rm_can_poll_tx until it returns 0 first). */
+int rm_can_stopped(const rm_can_glue_t *g);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,79 @@
+/* remnant CAN glue: set-up, clock, shutdown. */
+#include <string.h>
+
+#include "glue_internal.h"
+
+int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t now_us)
+{
+    if (g == NULL || node > RM_CAN_MAX_NODE || channels == 0U || channels > RM_MAX_CHANNELS) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    memset(g, 0, sizeof *g);
+    g->node = node;
+    g->channels = channels;
+    g->last_now = now_us;
+    g->next_heartbeat = now_us; /* the first heartbeat goes out at once */
+    return 0;
+}
+
+size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap)
+{
+    const uint32_t bases[3] = {REMNANT_CAN_NODE_COMMAND_FRAME_ID, REMNANT_CAN_SET_TARGETS_FRAME_ID,
+                               REMNANT_CAN_MEASUREMENTS_FRAME_ID};
+    size_t n = 0;
+    if (g == NULL || ids == NULL) {
+        return 0;
+    }
+    for (; n < 3U && n < cap; n++) {
+        ids[n] = rm_can_id(bases[n], g->node);
+    }
+    return n;
+}
+
+void rm_can_clock(rm_can_glue_t *g, uint32_t now_us)
+{
+    const uint32_t dt = now_us - g->last_now;
+    /* time never runs backwards: a "negative" step (callers out of order) is ignored */
+    if ((int32_t)dt > 0) {
+        g->uptime_us += dt;
+        g->last_now = now_us;
+    }
+}
+
+void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n)
+{
+    if (g == NULL) {
+        return;
+    }
+    g->count.dropped = (UINT32_MAX - g->count.dropped < n) ? UINT32_MAX : g->count.dropped + n;
+}
+
+int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us)
+{
+    rm_command_t cmd;
+    if (g == NULL || core == NULL) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    rm_can_clock(g, now_us);
+    memset(&cmd, 0, sizeof cmd);
+    cmd.opcode = RM_OP_ABORT;
+    cmd.channel_count = 0; /* all */
+    g->shutting_down = 1U;
+    g->query_left = 0;
+    g->core_idle = 0;
+    return rm_core_command(core, &cmd);
+}
+
+int rm_can_stopped(const rm_can_glue_t *g)
+{
+    if (g == NULL || !g->shutting_down || g->q_len != 0U || g->seg_pos < g->seg_len ||
+        !g->core_idle) {
+        return 0;
+    }
+    for (uint16_t c = 0; c < g->channels; c++) {
+        if (g->v_last[c] != 0) {
+            return 0;
+        }
+    }
+    return 1;
+}

@@ -1,0 +1,19 @@
+/* remnant CAN glue: internals shared by the glue's source files. */
+#ifndef REMNANT_CAN_GLUE_INTERNAL_H
+#define REMNANT_CAN_GLUE_INTERNAL_H
+
+#include "remnant/can/glue.h"
+
+/* Queue a frame (ack / error). Returns 0, or -RM_CAN_ERR_TX_OVERFLOW (counted) when full. */
+int rm_can_q_push(rm_can_glue_t *g, const rm_can_frame_t *f);
+/* Take the oldest queued frame: 1 with *out filled, 0 if empty. */
+int rm_can_q_pop(rm_can_glue_t *g, rm_can_frame_t *out);
+
+/* Queue a CommandAck / NodeError. */
+int rm_can_q_ack(rm_can_glue_t *g, uint8_t seq, uint8_t opcode, int result, uint32_t detail);
+int rm_can_q_error(rm_can_glue_t *g, int code, uint16_t channel, uint32_t detail);
+
+/* Advance the glue's clock (uptime accumulates across uint32 wraps). */
+void rm_can_clock(rm_can_glue_t *g, uint32_t now_us);
+
+#endif

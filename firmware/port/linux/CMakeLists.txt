@@ -1,0 +1,13 @@
+# remnant-node: the Linux node (SocketCAN CAN FD + epoll/timerfd/signalfd around the core).
+include(${CMAKE_CURRENT_SOURCE_DIR}/../../can/CMakeLists.txt)
+
+add_executable(remnant-node
+  main.c
+  options.c
+  socketcan.c
+  loop.c
+  tablefile.c
+  node.c)
+target_link_libraries(remnant-node PRIVATE remnant_can remnant_core)
+target_compile_options(remnant-node PRIVATE -Wall -Wextra -Wconversion -Wshadow -Werror)
+set_target_properties(remnant-node PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)

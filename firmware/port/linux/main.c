@@ -1,0 +1,102 @@
+/* remnant-node: the remnant-control node on Linux (SocketCAN, CAN FD).
+ *   remnant-node --bus vcan0 --node 0 --channels 256 --tick-us 1000 --amplifiers 8 --table t.bin
+ * See --help. */
+#define _GNU_SOURCE
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "loop.h"
+#include "node.h"
+#include "options.h"
+#include "socketcan.h"
+#include "tablefile.h"
+
+static rm_node_t g_node; /* large (per-channel state): static, not on the stack */
+
+int main(int argc, char **argv)
+{
+    rm_node_options_t opts;
+    rm_core_config_t cfg;
+    rm_table_t table;
+    rm_loop_stats_t stats;
+    rm_loop_app_t app;
+    uint8_t *blob = NULL;
+    uint32_t ids[4];
+    size_t n_ids;
+    char msg[256];
+    int fd;
+    int r;
+
+    setvbuf(stdout, NULL, _IOLBF, 0);
+    r = rm_options_parse(&opts, argc, argv, stdout, stderr);
+    if (r == RM_OPTS_EXIT_OK) {
+        return 0;
+    }
+    if (r != RM_OPTS_OK) {
+        return 2;
+    }
+    if (opts.table != NULL) {
+        r = rm_tablefile_load(opts.table, &table, &blob, msg, sizeof msg);
+    } else {
+        r = rm_tablefile_uniform(RM_DEFAULT_A_MAX_V, &table, &blob, msg, sizeof msg);
+    }
+    if (r != 0) {
+        fprintf(stderr, "remnant-node: %s\n", msg);
+        return 1;
+    }
+
+    rm_core_config_default(&cfg);
+    cfg.table = &table;
+    cfg.channels = opts.channels;
+    cfg.n_amp = opts.amplifiers;
+    r = rm_core_init(&g_node.core, &cfg);
+    if (r != 0) {
+        fprintf(stderr, "remnant-node: cannot start the controller core: %s (error %d)\n",
+                rm_core_strerror(r), r);
+        free(blob);
+        return 1;
+    }
+    r = rm_can_glue_init(&g_node.glue, opts.node, opts.channels, rm_loop_now_us());
+    if (r != 0) {
+        fprintf(stderr, "remnant-node: cannot start the CAN glue: %s (error %d)\n",
+                rm_core_strerror(r), r);
+        free(blob);
+        return 1;
+    }
+    n_ids = rm_can_rx_ids(&g_node.glue, ids, sizeof ids / sizeof ids[0]);
+    fd = rm_socketcan_open(opts.bus, ids, n_ids, msg, sizeof msg);
+    if (fd < 0) {
+        fprintf(stderr, "remnant-node: %s\n", msg);
+        free(blob);
+        return 1;
+    }
+    printf("remnant-node: node %u on %s: %u channels, %u amplifiers, tick %u us, table %s "
+           "(A_max %d.%03d V)\n",
+           (unsigned)opts.node, opts.bus, (unsigned)opts.channels, (unsigned)opts.amplifiers,
+           (unsigned)opts.tick_us, opts.table != NULL ? opts.table : "built-in uniform",
+           (int)(table.a_max / RM_VOLT_ONE),
+           (int)(((table.a_max % RM_VOLT_ONE) * 1000) / RM_VOLT_ONE));
+
+    app = rm_node_app(&g_node);
+    r = rm_loop_run(fd, opts.tick_us, &app, &stats, msg, sizeof msg);
+    if (opts.verbose || r != 0 || stats.stop_timed_out) {
+        fprintf(stderr,
+                "remnant-node: rx %llu tx %llu (segments %lu) retries %llu errors %llu ticks %llu "
+                "late %llu dropped %lu\n",
+                (unsigned long long)stats.rx_frames, (unsigned long long)stats.tx_frames,
+                (unsigned long)g_node.glue.count.tx_segments,
+                (unsigned long long)stats.tx_retries, (unsigned long long)stats.tx_errors,
+                (unsigned long long)stats.ticks, (unsigned long long)stats.late_ticks,
+                (unsigned long)g_node.glue.count.dropped);
+    }
+    if (r != 0) {
+        fprintf(stderr, "remnant-node: %s\n", msg);
+    } else if (stats.stop_timed_out) {
+        fprintf(stderr, "remnant-node: shutdown timed out before every channel was at 0 V\n");
+    } else {
+        printf("remnant-node: stopped (signal %d), every channel at 0 V\n", stats.stop_signal);
+    }
+    free(blob);
+    return (r != 0 || stats.stop_timed_out) ? 1 : 0;
+}

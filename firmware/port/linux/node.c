@@ -1,0 +1,48 @@
+/* remnant-node: the core + CAN glue bound to the event loop. */
+#include "node.h"
+
+static void on_tick(void *ctx, uint32_t now_us)
+{
+    /* Nothing to do here: the loop flushes the transmit side after every wake-up, and
+     * rm_can_poll_tx() ticks the core (rm_core_tick) whenever its last batch has been sent, so
+     * the core advances at least once per tick and never faster than the bus drains. */
+    (void)ctx;
+    (void)now_us;
+}
+
+static void on_rx(void *ctx, uint32_t now_us, const rm_can_frame_t *f)
+{
+    rm_node_t *n = (rm_node_t *)ctx;
+    (void)rm_can_handle_frame(&n->glue, &n->core, now_us, f->id, f->data, f->len);
+}
+
+static int on_poll_tx(void *ctx, uint32_t now_us, rm_can_frame_t *out)
+{
+    rm_node_t *n = (rm_node_t *)ctx;
+    return rm_can_poll_tx(&n->glue, &n->core, now_us, out);
+}
+
+static void on_stop(void *ctx, uint32_t now_us)
+{
+    rm_node_t *n = (rm_node_t *)ctx;
+    (void)rm_can_shutdown(&n->glue, &n->core, now_us);
+}
+
+static int on_stopped(void *ctx, uint32_t now_us)
+{
+    rm_node_t *n = (rm_node_t *)ctx;
+    (void)now_us;
+    return rm_can_stopped(&n->glue);
+}
+
+rm_loop_app_t rm_node_app(rm_node_t *node)
+{
+    rm_loop_app_t app;
+    app.ctx = node;
+    app.tick = on_tick;
+    app.rx = on_rx;
+    app.poll_tx = on_poll_tx;
+    app.stop = on_stop;
+    app.stopped = on_stopped;
+    return app;
+}
