@@ -9,9 +9,11 @@
 # Lines starting with VM-INIT-READY / VM-CMD-EXIT / VM-INIT-FAIL are markers read by run.
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 die() { echo "VM-INIT-FAIL: $*"; sync; busybox poweroff -f; exit 1; }
+# Every exec costs ~40 ms under UML: shell builtins are used wherever they can be.
 mount -t proc proc /proc
-WORK= STATE= VCAN=vcan0
-for a in $(cat /proc/cmdline); do
+WORK='' STATE='' VCAN=vcan0
+read -r CMDLINE </proc/cmdline
+for a in $CMDLINE; do
   case "$a" in
     vm.work=*) WORK=${a#vm.work=};;
     vm.state=*) STATE=${a#vm.state=};;
@@ -22,8 +24,9 @@ done
 [ -n "$STATE" ] || die "no vm.state= on the kernel command line"
 command -v busybox >/dev/null || die "busybox not found in the host's PATH dirs (apt-get install busybox-static)"
 command -v ip >/dev/null || die "ip not found (apt-get install iproute2)"
-MODS=/usr/lib/uml/modules/$(uname -r)/kernel
-[ -d "$MODS" ] || die "no UML modules at $MODS (apt-get install user-mode-linux matching linux.uml $(uname -r))"
+read -r KVER </proc/sys/kernel/osrelease
+MODS=/usr/lib/uml/modules/$KVER/kernel
+[ -d "$MODS" ] || die "no UML modules at $MODS (apt-get install user-mode-linux matching linux.uml $KVER)"
 # No modprobe/autoload in UML: insmod everything in dependency order (vcan needs can-dev in 6.1).
 for m in fs/overlayfs/overlay net/can/can net/can/can-raw net/can/can-bcm net/can/can-gw \
          drivers/net/can/dev/can-dev drivers/net/can/vcan; do
@@ -38,26 +41,33 @@ R=/run/ovl/root
 mount -t proc proc $R/proc
 mount -t sysfs sysfs $R/sys
 mount -t devtmpfs devtmpfs $R/dev
-mkdir -p $R/dev/pts $R/dev/shm
+mkdir -p $R/dev/pts $R/dev/shm "$R$WORK"
 mount -t devpts -o gid=5,mode=620,ptmxmode=666 devpts $R/dev/pts
 mount -t tmpfs tmpfs $R/dev/shm
 mount -t tmpfs tmpfs $R/run
-mkdir -p "$R$WORK"
 mount -t hostfs -o "$WORK" hostfs "$R$WORK" || die "hostfs mount of $WORK (read-write) failed"
 [ -f "$R$STATE/cmd.sh" ] || die "$STATE/cmd.sh not visible in the guest"
-hostname canvm
-ip link set lo up
-ip link set lo multicast on              # LCM (UDP multicast) on loopback
-ip route add 224.0.0.0/4 dev lo
-for i in $(echo "$VCAN" | tr , ' '); do
-  # mtu 72 = CAN FD; txqueuelen before "up" so the device gets a real qdisc (pfifo_fast, 1000).
-  ip link add dev "$i" type vcan && ip link set "$i" mtu 72 && ip link set "$i" txqueuelen 1000 \
-    && ip link set up "$i" || die "vcan $i"
+echo canvm > /proc/sys/kernel/hostname
+# One "ip -batch" for all of it: lo up with multicast and a multicast route (LCM, UDP
+# multicast on loopback), then each vcan: CAN FD (mtu 72), txqueuelen 1000, up.
+IPCMDS="link set lo up multicast on
+route add 224.0.0.0/4 dev lo"
+OLDIFS=$IFS; IFS=,
+# shellcheck disable=SC2086  # split the comma list on purpose
+set -- $VCAN
+IFS=$OLDIFS
+for i in "$@"; do
+  IPCMDS="$IPCMDS
+link add dev $i mtu 72 txqueuelen 1000 type vcan
+link set dev $i up"
 done
-echo "VM-INIT-READY uptime=$(cut -d' ' -f1 /proc/uptime)"
+echo "$IPCMDS" | ip -batch - || die "ip setup failed (lo multicast / vcan $VCAN):
+$IPCMDS"
+read -r up _ </proc/uptime
+echo "VM-INIT-READY uptime=$up"
 chroot $R /bin/sh "$STATE/cmd.sh" < /dev/null
 rc=$?
-echo "$rc" > "$R$STATE/rc.tmp" && mv "$R$STATE/rc.tmp" "$R$STATE/rc"
-sync
-echo "VM-CMD-EXIT rc=$rc uptime=$(cut -d' ' -f1 /proc/uptime)"
-busybox poweroff -f
+echo "$rc" > "$R$STATE/rc"
+read -r up _ </proc/uptime
+echo "VM-CMD-EXIT rc=$rc uptime=$up"
+busybox poweroff -f    # syncs first (no -n), so rc and the command's files reach the host
