@@ -14,12 +14,16 @@ BrutePreisach::BrutePreisach(const WeightRef &W, double a_max, Thresholds placem
 
 double BrutePreisach::sum_output() const {
     const int n = this->n();
-    double y = 0.0;
+    // Rows in double, their total in long double: keeps the 500500-term sum of the paper's grid
+    // within ~1e-15 of the exact value (the oracle must not be the less accurate side).
+    long double y = 0.0L;
     for (int i = 0; i < n; ++i) {
         const int8_t *r = &r_[static_cast<size_t>(i) * n];
-        for (int j = 0; j <= i; ++j) y += w_(i, j) * r[j];
+        double row = 0.0;
+        for (int j = 0; j <= i; ++j) row += w_(i, j) * r[j];
+        y += row;
     }
-    return y;
+    return static_cast<double>(y);
 }
 
 // The paper's relay rule, relay by relay: u > alpha -> +1, u < beta -> -1, otherwise keep.

@@ -6,11 +6,15 @@ EverettTable::EverettTable(const WeightRef &W) : n_(static_cast<int>(W.rows())),
     validate_weights(W);
     const size_t stride = static_cast<size_t>(n_) + 1;
     c_.assign(stride * stride, 0.0);
+    // Accumulated in long double and rounded once: every C(p, q) is then good to about one
+    // ulp, so outputs from corner sums agree with a relay-by-relay sum to ~1e-15 even at n = 1000.
+    std::vector<long double> column(stride, 0.0L);  // running C(p, q) for the current p
     for (int p = 1; p <= n_; ++p) {
-        double row_prefix = 0.0;  // sum of row p-1 over columns < q
+        long double row_prefix = 0.0L;  // sum of row p-1 over columns < q
         for (int q = 1; q <= n_; ++q) {
             row_prefix += w_(p - 1, q - 1);  // zero above the diagonal (validated)
-            c_[p * stride + q] = c_[(p - 1) * stride + q] + row_prefix;
+            column[q] += row_prefix;
+            c_[p * stride + q] = static_cast<double>(column[q]);
         }
     }
 }
