@@ -148,7 +148,7 @@ class PlantServer:
             return []
         gidx = np.fromiter((self.node_index[int(x)] for x in node), dtype=np.int64, count=len(node)) \
             if len(self.nodes) > 1 else np.zeros(len(node), dtype=np.int64)
-        glob = (gidx * self.C + local).astype(np.int32)
+        glob = np.ascontiguousarray(gidx * self.C + local, dtype=np.int64)
 
         # batches of distinct channels, in order
         results: dict[int, list[tuple[int, float]]] = {}  # frame index -> [(local ch, y)]
@@ -164,7 +164,7 @@ class PlantServer:
             seen.add(ch)
         cuts.append((start, len(order)))
         for a, b in cuts:
-            self.plant.apply(glob[a:b], volts[a:b])
+            self.plant.apply(glob[a:b], np.ascontiguousarray(volts[a:b], dtype=np.float64))
             st.batches += 1
             m = np.nonzero(meas[a:b])[0] + a
             if len(m):
@@ -297,31 +297,27 @@ class PlantConfig:
     thresholds: str = "centres"
 
 
-def make_weights(kind: str, n: int, k: int, seed: int):
-    """The ``k``-th weight table of the plant (``remnant.weights`` when it exists, else the sim's
-    generators)."""
+def make_weights(kind: str, n: int, k: int, seed: int, a_max: float):
+    """The ``k``-th weight table of the plant: ``uniform`` (table 0 exactly uniform, further
+    tables uniform mixed with a seeded Gaussian bump) or ``gaussian`` (seeded parameters)."""
     from remnant import _sim
 
-    if kind == "uniform" and k == 0:
-        return _sim.weights_uniform(n)
+    rng = np.random.default_rng(seed * 1000 + k)
+
+    def bump():
+        return np.asarray(_sim.weights_gaussian(
+            n, a_max, float(rng.uniform(0.05, 0.25) * a_max), float(rng.uniform(0.15, 0.35) * a_max),
+            float(rng.uniform(0.3, 0.6) * a_max)))
+
     if kind == "uniform":
-        # further tables: mildly different gaussian bumps around the uniform one
-        rng = np.random.default_rng(seed + k)
-        return _gaussian(n, rng)
+        w = np.asarray(_sim.weights_uniform(n))
+        if k == 0:
+            return w
+        mix = 0.5 * bump() + 0.5 * w
+        return mix / mix.sum()
     if kind == "gaussian":
-        rng = np.random.default_rng(seed + k)
-        return _gaussian(n, rng)
+        return bump()
     raise ValueError(f"unknown weights {kind!r} (uniform or gaussian)")
-
-
-def _gaussian(n: int, rng):
-    from remnant import _sim
-
-    try:
-        return _sim.weights_gaussian(n, float(rng.uniform(-0.2, 0.2)), float(rng.uniform(0.0, 0.3)),
-                                     float(rng.uniform(0.3, 0.6)), float(rng.uniform(0.2, 0.4)))
-    except TypeError:
-        return _sim.weights_gaussian(n)
 
 
 def build_plant(cfg: PlantConfig):
@@ -330,14 +326,15 @@ def build_plant(cfg: PlantConfig):
     from remnant.shapes import grid_shape
 
     total = len(cfg.nodes) * cfg.channels_per_node
-    tables = [make_weights(cfg.weights, cfg.levels, k, cfg.seed) for k in range(max(1, cfg.tables))]
+    tables = [make_weights(cfg.weights, cfg.levels, k, cfg.seed, cfg.a_max)
+              for k in range(max(1, cfg.tables))]
     rng = np.random.default_rng(cfg.seed)
-    gain = (1.0 + rng.uniform(-cfg.gain_spread, cfg.gain_spread, total)).tolist()
-    offset = rng.uniform(-cfg.offset_spread, cfg.offset_spread, total).tolist() \
-        if cfg.offset_spread else [0.0] * total
+    gain = 1.0 + rng.uniform(-cfg.gain_spread, cfg.gain_spread, total)
+    offset = rng.uniform(-cfg.offset_spread, cfg.offset_spread, total) if cfg.offset_spread \
+        else np.zeros(total)
     rows, cols = grid_shape(cfg.channels_per_node)
     kwargs = dict(channels=total, weights=tables if len(tables) > 1 else tables[0],
-                  table_index=[i % len(tables) for i in range(total)], gain=gain, offset=offset,
+                  table_index=np.arange(total, dtype=np.int64) % len(tables), gain=gain, offset=offset,
                   a_max=cfg.a_max, thresholds=cfg.thresholds, noise_sigma=cfg.noise_sigma,
                   seed=cfg.seed, coupling=cfg.coupling, rows=rows * len(cfg.nodes), cols=cols)
     plant = _sim.BatchPlant(**kwargs)

@@ -1,0 +1,231 @@
+"""Process management and traffic helpers of the end-to-end tests (and bench/host).
+
+* :func:`start_plant`, :func:`start_node`, :func:`start_logger`: start ``remnant plant``,
+  ``remnant-node`` and ``remnant log`` as subprocesses (own process group, output to a file), wait
+  until they are ready (a ready line, or the node's first Heartbeat) and return a :class:`Proc`.
+* :class:`Proc`: ``stop()`` (SIGTERM, then SIGKILL after a grace period) and ``kill()``; always
+  used through ``with`` or a fixture so nothing is left running.
+* :class:`NodeEmulator`: sends DriveSegments like a firmware node (reset, 0, pulse, 0 + measure
+  per channel) and collects the Measurements: exercises the plant before/without the node binary.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PYTHON = os.environ.get("REMNANT_PYTHON", sys.executable)
+
+
+def remnant_cmd() -> list[str]:
+    return [PYTHON, "-m", "remnant"]
+
+
+def node_binary() -> Path:
+    p = os.environ.get("REMNANT_NODE")
+    if p:
+        return Path(p)
+    return ROOT / "build" / "firmware" / "port" / "linux" / "remnant-node"
+
+
+class Proc:
+    """A started subprocess in its own process group, output in ``log``."""
+
+    def __init__(self, name: str, argv: list[str], log: Path, env=None) -> None:
+        self.name = name
+        self.argv = argv
+        self.log = Path(log)
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.log, "ab")
+        self._start = self._fh.tell()  # wait_for_line looks at this run's output only
+        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
+                                  stdin=subprocess.DEVNULL, start_new_session=True,
+                                  env=env if env is not None else os.environ.copy())
+
+    @property
+    def pid(self) -> int:
+        return self.p.pid
+
+    def alive(self) -> bool:
+        return self.p.poll() is None
+
+    def output(self) -> str:
+        if not self._fh.closed:
+            self._fh.flush()
+        try:
+            return self.log.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def new_output(self) -> str:
+        """Output of this process (not of earlier runs appended to the same log)."""
+        if not self._fh.closed:
+            self._fh.flush()
+        try:
+            with open(self.log, "rb") as f:
+                f.seek(self._start)
+                return f.read().decode(errors="replace")
+        except OSError:
+            return ""
+
+    def wait_for_line(self, text: str, timeout: float = 20.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.new_output():
+                return
+            if not self.alive():
+                raise RuntimeError(f"{self.name} exited with {self.p.returncode} before '{text}':\n"
+                                   f"{self.new_output()[-3000:]}")
+            time.sleep(0.05)
+        self.stop()
+        raise TimeoutError(f"{self.name} not ready ('{text}') within {timeout} s:\n{self.output()[-3000:]}")
+
+    def stop(self, grace: float = 5.0) -> int | None:
+        """SIGTERM the process (group), SIGKILL after ``grace`` s; returns the exit code."""
+        if self.alive():
+            try:
+                os.killpg(self.p.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            try:
+                self.p.wait(grace)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        self._fh.close() if not self._fh.closed else None
+        return self.p.returncode
+
+    def kill(self) -> None:
+        if self.p.poll() is None:
+            try:
+                os.killpg(self.p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            self.p.wait(5)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def start_plant(bus: str, log: Path, *, nodes=(0,), channels=256, extra=(), ready_timeout=30.0) -> Proc:
+    argv = remnant_cmd() + ["plant", "--bus", bus, "--nodes", ",".join(map(str, nodes)),
+                            "--channels-per-node", str(channels), *extra]
+    p = Proc("plant", argv, log)
+    p.wait_for_line("remnant plant ready", ready_timeout)
+    return p
+
+
+def start_logger(bus: str, out: Path, log: Path, *, extra=()) -> Proc:
+    p = Proc("log", remnant_cmd() + ["log", "--bus", bus, "-o", str(out), *extra], log)
+    p.wait_for_line("remnant log ready", 20.0)
+    return p
+
+
+def start_node(bus: str, log: Path, *, node=0, channels=256, table: Path, tick_us=100,
+               amplifiers=None, binary: Path | None = None, extra=(), ready_timeout=10.0) -> Proc:
+    """Start ``remnant-node`` and wait for its first Heartbeat."""
+    binary = Path(binary or node_binary())
+    if not binary.exists():
+        raise FileNotFoundError(f"node binary {binary} missing (build it: cmake --build build)")
+    argv = [str(binary), "--bus", bus, "--node", str(node), "--channels", str(channels),
+            "--tick-us", str(tick_us), "--table", str(table), *extra]
+    if amplifiers is not None:
+        argv += ["--amplifiers", str(amplifiers)]
+    p = Proc(f"node{node}", argv, log)
+    wait_heartbeat(bus, node, ready_timeout, proc=p)
+    return p
+
+
+def wait_heartbeat(bus: str, node: int, timeout: float, proc: Proc | None = None) -> dict:
+    from remnant.can.bus import open_bus
+    from remnant.can.codec import protocol
+
+    p = protocol()
+    b = open_bus(bus, can_filters=[{"can_id": p.frame_id("Heartbeat", node), "can_mask": 0x7FF}])
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if proc is not None and not proc.alive():
+                raise RuntimeError(f"{proc.name} exited with {proc.p.returncode}:\n{proc.output()[-3000:]}")
+            m = b.recv(timeout=0.1)
+            if m is not None:
+                return p.decode(m).signals
+        if proc is not None:
+            proc.stop()
+        raise TimeoutError(f"no heartbeat from node {node} on {bus} within {timeout} s"
+                           + (f":\n{proc.output()[-3000:]}" if proc else ""))
+    finally:
+        b.shutdown()
+
+
+class NodeEmulator:
+    """Drives the plant like firmware nodes: per iteration and channel the four segments
+    (reset to -A_max, 0, pulse to A, 0 with Measure=1), 15 segments a frame, ordered so the
+    measure segments of 15 channels share a frame; waits for every measurement."""
+
+    def __init__(self, bus_name: str, nodes=(0,), channels=256, a_max=400.0, paced_tx: bool = False) -> None:
+        from remnant.can.bus import RawSender, open_bus
+        from remnant.can.codec import protocol
+
+        self.p = protocol()
+        self.nodes = list(nodes)
+        self.C = channels
+        self.a_max = a_max
+        filters = [{"can_id": self.p.frame_id("Measurements", n), "can_mask": 0x7FF} for n in self.nodes]
+        self.bus = open_bus(bus_name, can_filters=filters, rcvbuf=8 << 20)
+        self.tx = RawSender(self.bus)
+        self.drive = self.p.fast("DriveSegments")
+        self.meas = self.p.fast("Measurements")
+        self.seq = {n: 0 for n in self.nodes}
+        self.q11 = 1 / self.drive.slot_scale("Voltage")
+        self.rscale = self.meas.slot_scale("Remnant")
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+    def iteration(self, amplitudes: dict, timeout: float = 10.0) -> tuple[dict, float]:
+        """One iteration of every node's channels: ``amplitudes[node]`` = array of A (V).
+        Returns ({node: remnant array}, seconds)."""
+        import numpy as np
+        from remnant.can.bus import pack_fd, recv_records
+
+        t0 = time.monotonic()
+        want = 0
+        for n in self.nodes:
+            A = amplitudes[n]
+            chans = np.arange(self.C)
+            segs = []
+            for c in chans:
+                segs.append((int(c), 0, int(round(-self.a_max * self.q11))))
+            for c in chans:
+                segs.append((int(c), 0, 0))
+            for c in chans:
+                segs.append((int(c), 0, int(round(A[c] * self.q11))))
+            for c in chans:
+                segs.append((int(c), 1, 0))
+            want += len(chans)
+            for i in range(0, len(segs), 15):
+                chunk = segs[i:i + 15]
+                data = self.drive.pack({"Count": len(chunk), "Seq": self.seq[n], "Slew": 1000}, chunk)
+                self.seq[n] = (self.seq[n] + 1) & 0xFF
+                self.tx.send_raw(pack_fd(self.p.frame_id("DriveSegments", n), data))
+        got = {n: np.full(self.C, np.nan) for n in self.nodes}
+        have = 0
+        deadline = time.monotonic() + timeout
+        while have < want:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"{have} of {want} measurements within {timeout} s")
+            for rec in recv_records(self.bus.socket, left):
+                can_id = int.from_bytes(rec[:4], "little")
+                hdr, slots = self.meas.unpack(rec[8:72])
+                for ch, raw in slots:
+                    got[can_id & 0xF][ch] = raw * self.rscale
+                    have += 1
+        return got, time.monotonic() - t0
