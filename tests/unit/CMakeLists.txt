@@ -1,5 +1,5 @@
 # Unit tests run by ctest: each part adds its own folder here.
-foreach(part sim firmware)
+foreach(part sim firmware can)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

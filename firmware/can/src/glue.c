@@ -59,7 +59,6 @@ int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us)
     cmd.opcode = RM_OP_ABORT;
     cmd.channel_count = 0; /* all */
     g->shutting_down = 1U;
-    g->query_left = 0;
     g->core_idle = 0;
     return rm_core_command(core, &cmd);
 }

@@ -49,14 +49,7 @@ static int on_command(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, ui
     cmd.param_id = m.param_id;
     cmd.value = m.value;
 
-    if (cmd.opcode == RM_OP_QUERY) {
-        /* served by the glue: ChannelStatus for every channel in the range */
-        r = check_range(g, cmd.channel_first, cmd.channel_count, &n, &first);
-        if (r == 0) {
-            g->query_next = first;
-            g->query_left = (uint16_t)n;
-        }
-    } else if (cmd.opcode == 0U || cmd.opcode > RM_OP_CLEAR_FAULT) {
+    if (cmd.opcode == 0U || cmd.opcode > RM_OP_CLEAR_FAULT) {
         r = -RM_ERR_BAD_OPCODE; /* 64 (SET_TARGETS) is reserved for CommandAck */
     } else {
         r = rm_core_command(core, &cmd);

@@ -127,18 +127,9 @@ static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
     size_t n = 0;
 
     memset(st, 0, sizeof st);
-    while (n < RM_CAN_STATUS_PER_FRAME && g->query_left > 0U) {
-        if (rm_core_channel_status(core, g->query_next, &st[n]) == 0) {
-            n++;
-        }
-        g->query_next++;
-        g->query_left--;
-    }
-    if (n < RM_CAN_STATUS_PER_FRAME) {
-        int k = rm_core_pop_status(core, &st[n], RM_CAN_STATUS_PER_FRAME - n);
-        if (k > 0) {
-            n += (size_t)k;
-        }
+    {
+        int k = rm_core_pop_status(core, st, RM_CAN_STATUS_PER_FRAME);
+        n = k > 0 ? (size_t)k : 0U;
     }
     if (n == 0U) {
         return 0;
@@ -162,7 +153,8 @@ static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
 
 static int status_waiting(const rm_can_glue_t *g, const rm_core_t *core)
 {
-    return g->query_left > 0U || rm_core_dirty_count(core) > 0;
+    (void)g;
+    return rm_core_dirty_count(core) > 0;
 }
 
 static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)
@@ -195,7 +187,7 @@ static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_fr
         g->prefer_status = 0;
         return 1;
     }
-    return 0;
+    return rm_can_q_pop(g, out); /* errors queued while building (core tick failure etc.) */
 }
 
 int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_frame_t *out)

@@ -7,7 +7,7 @@
  * The frame layouts come from protocol/remnant.dbc through the generated protocol/c/remnant_can.c.
  *
  * Receive (frames addressed to this node: id & 0x00F == node; others are ignored):
- *   NodeCommand   -> rm_core_command() (QUERY is served here) -> one CommandAck
+ *   NodeCommand   -> rm_core_command() -> one CommandAck
  *   SetTargets    -> rm_core_set_targets() -> one CommandAck (opcode 64)
  *   Measurements  -> rm_core_on_measurement() per slot; problems -> NodeError
  * Malformed frames (wrong length, count outside 1..slots, channel out of range, reserved
@@ -16,8 +16,8 @@
  * Transmit (rm_can_poll_tx, one frame per call, highest priority first):
  *   CommandAck / NodeError (queued by the receive side), Heartbeat when due (every 100 ms),
  *   DriveSegments (from rm_core_tick(): up to 15 segments per frame, one slew per frame),
- *   ChannelStatus (QUERY answers, then the channels the core reports as changed; up to 7 per
- *   frame). Drive and status frames alternate when both are waiting.
+ *   ChannelStatus (the channels the core reports as changed, rm_core_pop_status(), which QUERY
+ *   marks too; up to 7 per frame). Drive and status frames alternate when both are waiting.
  * Back-pressure: the core is ticked only when the previous batch of segments has been taken,
  * so a port that cannot send simply stops calling rm_can_poll_tx and nothing is lost.
  * Shutdown: rm_can_shutdown() aborts every channel (ramp to 0 V); rm_can_stopped() says when
@@ -85,8 +85,6 @@ typedef struct rm_can_glue {
     uint8_t seg_pos, seg_len;
     uint8_t drive_seq;
     uint8_t core_idle;            /* last rm_core_tick() returned no segment */
-    /* QUERY answers in progress */
-    uint16_t query_next, query_left;
     uint8_t prefer_status;        /* fairness between drive and status frames */
     uint8_t shutting_down;
     int32_t v_last[RM_MAX_CHANNELS]; /* last voltage sent to each channel, Q20.11 */
