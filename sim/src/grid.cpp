@@ -61,9 +61,15 @@ int Grid::count_at_or_below(double u) const {
     return k;
 }
 
+// Cell k spans [t_k - h/2, t_k + h/2); the boundary is compared as computed (t_k - h/2, as
+// forc_levels() lists it), so an amplitude exactly on a boundary lands in the upper cell.
 int Grid::cell_of(double A) const {
-    const double x = std::floor((A - t0_) / h_ + 0.5);  // ties (cell boundaries) go up
-    return static_cast<int>(std::clamp(x, 0.0, static_cast<double>(n_ - 1)));
+    const double x = std::floor((A - t0_) / h_ + 0.5);
+    int k = static_cast<int>(std::clamp(x, 0.0, static_cast<double>(n_ - 1)));
+    const double half = 0.5 * h_;
+    while (k > 0 && A < t_[k] - half) --k;
+    while (k + 1 < n_ && A >= t_[k + 1] - half) ++k;
+    return k;
 }
 
 }  // namespace remnant::sim

@@ -179,9 +179,14 @@ Decision Law::update_paper(double y, double e) {
 //        A_k - A_{k-1}, i.e. a positive secant slope), and the bracket is not stalling
 //        (its width halved within the last 3 bracket updates);
 //     b. model-slope step A_k - e_k / rho'(A_k) (if rho'(A_k) > slope_min);
-//     c. bisection (lo + hi) / 2.
-//     Steps (a) and (b) are skipped in favour of (c) when stalling, so the bracket at least
-//     halves every 4 updates; the amplitude never leaves the side's domain within [-a_max, a_max].
+//     c. bisection: halfway from A_k to the bracket end the error points to,
+//        (A_k + (e_k < 0 ? hi : lo)) / 2 -- the bisection of the bracket whenever this
+//        measurement moved the other end to A_k. (Not (lo + hi) / 2: under noise a
+//        measurement within the noise floor leaves the bracket wide, and its midpoint may lie
+//        far from an A_k that is already close.)
+//     When stalling, (a) and (b) are skipped and the step is (lo + hi) / 2, so the bracket at
+//     least halves every 4 updates. The amplitude never leaves the side's domain, which lies
+//     within [-a_max, a_max].
 Decision Law::update_safe(double y, double e) {
     const double ae = std::fabs(e);
     if (state_ == LawState::HOLD) {
@@ -247,8 +252,14 @@ Decision Law::update_safe(double y, double e) {
         }
     }
     if (step == StepKind::BISECTION) {
-        next = 0.5 * (lo_ + hi_);
-        if (stalling) stall_ = 0;  // the forced bisection restarts the count
+        if (stalling) {
+            next = 0.5 * (lo_ + hi_);
+            stall_ = 0;  // the forced bisection restarts the count
+        } else {
+            // halfway from A_k to the bracket end the error points to (the bracket's bisection
+            // when this measurement moved that end to A_k)
+            next = 0.5 * (a_ + (e < 0.0 ? hi_ : lo_));
+        }
     }
     a_prev_ = a_;
     y_prev_ = y;

@@ -14,14 +14,14 @@ double pulse_from(const PreisachOperator &start, double A) {
     return op->apply(0.0);
 }
 
-// A representative amplitude inside each cell met by [lo, hi] (the midpoint of the overlap:
-// strictly inside the cell, so drho there is the cell's slope).
-std::vector<double> cell_representatives(const Grid &g, double lo, double hi) {
+// One amplitude per threshold a pulse on [lo, hi] can cross (A > t_k on the positive side,
+// A < t_k on the negative side), placed in that threshold's cell on the correct side of 0:
+// drho there is the slope of the step at t_k. With nodes, t = +-a_max cannot be crossed.
+std::vector<double> crossed_cells(const Grid &g, double lo, double hi) {
     std::vector<double> As;
-    const double half = 0.5 * g.h();
-    for (int k = 0; k < g.n(); ++k) {
-        const double a = std::max(lo, g.threshold(k) - half), b = std::min(hi, g.threshold(k) + half);
-        if (a < b) As.push_back(0.5 * (a + b));
+    for (double t : g.thresholds()) {
+        if (hi > 0.0 && t >= std::max(lo, 0.0) && t < hi) As.push_back(t);
+        if (lo < 0.0 && t > lo && t <= std::min(hi, 0.0)) As.push_back(t < 0.0 ? t : -0.25 * g.h());
     }
     return As;
 }
@@ -73,12 +73,8 @@ double distance_to_reachable(const PreisachOperator &op, double y, int reset_sig
 
 double max_slope(const PreisachOperator &op, int reset_sign) {
     const auto [lo, hi] = pulse_range(op.grid(), reset_sign);
-    // Split at 0: a cell across 0 has a row slope (A >= 0) and a column slope (A < 0).
-    std::vector<double> As = cell_representatives(op.grid(), lo, std::min(hi, 0.0));
-    const std::vector<double> positive = cell_representatives(op.grid(), std::max(lo, 0.0), hi);
-    As.insert(As.end(), positive.begin(), positive.end());
     double best = 0.0;
-    for (double A : As) best = std::max(best, op.drho(A, reset_sign));
+    for (double A : crossed_cells(op.grid(), lo, hi)) best = std::max(best, op.drho(A, reset_sign));
     return best;
 }
 

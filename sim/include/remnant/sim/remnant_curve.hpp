@@ -21,7 +21,7 @@ std::vector<double> reachable_levels(const PreisachOperator &op, int reset_sign)
 // Distance from y to the nearest reachable level.
 double distance_to_reachable(const PreisachOperator &op, double y, int reset_sign);
 
-// max of drho over the cells of pulse_range (1/V).
+// max of drho over the cells whose threshold a pulse on pulse_range crosses (1/V).
 double max_slope(const PreisachOperator &op, int reset_sign);
 
 // The Vasquez baseline gain bound 2 / max slope (V per output unit); +inf for a flat curve.
