@@ -1,0 +1,103 @@
+"""``remnant log`` over the real vcan: the file parses back with python-can and holds every frame
+the bus carried, compared with a second, independent raw-socket reader."""
+from __future__ import annotations
+
+import socket
+import struct
+import threading
+import time
+
+import can
+import numpy as np
+import pytest
+
+import helpers as h
+
+CANFD = struct.Struct("=IBBBB64s")
+
+
+class RawReader(threading.Thread):
+    """Independent reader: a plain AF_CAN raw socket with a big buffer, records (id, len, data)."""
+
+    def __init__(self, ifname):
+        super().__init__(daemon=True)
+        self.s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        self.s.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FD_FRAMES, 1)
+        self.s.setsockopt(socket.SOL_SOCKET, 33, 16 << 20)  # SO_RCVBUFFORCE
+        self.s.setsockopt(socket.SOL_SOCKET, 40, 1)  # SO_RXQ_OVFL
+        self.s.bind((ifname,))
+        self.s.settimeout(0.2)
+        self.frames = []
+        self.stop = False
+
+    def run(self):
+        while not self.stop:
+            try:
+                rec = self.s.recv(72)
+            except socket.timeout:
+                continue
+            can_id, length, flags, _, _, data = CANFD.unpack(rec.ljust(72, b"\0"))
+            self.frames.append((can_id & 0x1FFFFFFF, length, bytes(data[:length]), bool(flags & 1)))
+        self.s.close()
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log"])
+def test_log_holds_every_frame(vcan, tmp_path, suffix):
+    out = tmp_path / f"run{suffix}"
+    reader = RawReader(vcan)
+    reader.start()
+    lg = h.start_logger(vcan, out, tmp_path / "log.out")
+    try:
+        with h.start_plant(vcan, tmp_path / "plant.log", nodes=(0, 1), channels=128,
+                           extra=["--unpaced"]):
+            em = h.NodeEmulator(vcan, nodes=(0, 1), channels=128)
+            try:
+                for _ in range(3):
+                    em.iteration({0: np.full(128, 200.0), 1: np.full(128, 300.0)})
+            finally:
+                em.close()
+            # plus a burst of mixed traffic: classic frames, FD without BRS, extended IDs
+            with can.Bus(interface="socketcan", channel=vcan, fd=True) as b:
+                for i in range(500):
+                    b.send(can.Message(arbitration_id=0x7A0 + i % 16, is_extended_id=False,
+                                       data=i.to_bytes(2, "little") * 4))
+                    b.send(can.Message(arbitration_id=0x1ABCDE00 + i, is_extended_id=True,
+                                       is_fd=True, bitrate_switch=False, data=bytes([i % 256]) * 12))
+        time.sleep(0.5)
+    finally:
+        rc = lg.stop()
+        reader.stop = True
+        reader.join(5)
+    assert rc == 0, lg.new_output()
+    assert "kernel drops 0" in lg.new_output()
+    logged = [(m.arbitration_id, len(m.data), bytes(m.data), m.bitrate_switch) for m in can.LogReader(str(out))]
+    seen = reader.frames
+    assert len(seen) > 3 * (2 * 128 * 4 // 15) + 1000
+    assert len(logged) == len(seen)
+    assert logged == seen
+    assert any(m[3] for m in logged) and not all(m[3] for m in logged)
+
+
+def test_rotation(vcan, tmp_path):
+    out = tmp_path / "rot.blf"
+    lg = h.start_logger(vcan, out, tmp_path / "log.out", extra=["--rotate-mb", "0.05"])
+    with can.Bus(interface="socketcan", channel=vcan, fd=True) as b:
+        for i in range(3000):
+            b.send(can.Message(arbitration_id=0x123, is_extended_id=False, is_fd=True,
+                               bitrate_switch=True, data=i.to_bytes(4, "little") * 16))
+            if i % 200 == 0:
+                time.sleep(0.01)
+    time.sleep(0.5)
+    assert lg.stop() == 0
+    files = sorted(tmp_path.glob("rot*.blf"))
+    assert len(files) > 1
+    total = sum(1 for f in files for _ in can.BLFReader(str(f)))
+    assert total == 3000
+
+
+def test_unknown_suffix(tmp_path):
+    import subprocess
+
+    r = subprocess.run(h.remnant_cmd() + ["log", "-o", str(tmp_path / "x.bin")], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "unknown log format" in r.stderr
