@@ -164,6 +164,12 @@ int rm_model_apply(rm_model_t *m, int32_t u)
         return 0;
     }
     if (n == 1U) {
+        if (u == t->a_max || u == -t->a_max) { /* straight to the other saturation */
+            m->pts[0] = u;
+            m->y = u > 0 ? total(t) : -total(t);
+            m->y_prev = m->y;
+            return 0;
+        }
         m->pts[1] = u;
         m->n = 2;
         m->y_prev = m->y;
@@ -207,6 +213,14 @@ int rm_model_apply(rm_model_t *m, int32_t u)
         yp -= seg_contrib(t, m->pts[n - 4U], m->pts[n - 3U]);
         m->pts[n - 3U] = m->pts[n - 1U];
         n -= 2U;
+    }
+    if (n == 2U && (m->pts[1] == t->a_max || m->pts[1] == -t->a_max)) {
+        /* the input reached saturation: all memory is wiped */
+        m->pts[0] = m->pts[1];
+        m->n = 1;
+        m->y = m->pts[0] > 0 ? total(t) : -total(t);
+        m->y_prev = m->y;
+        return 0;
     }
     m->n = (uint8_t)n;
     m->y_prev = rm_sat32(yp);

@@ -1,0 +1,302 @@
+/* Test support: see support.h. */
+#include "support.h"
+
+#include <math.h>
+#include <string.h>
+
+static double node(const ts_cells_t *c, int k) { return -c->a_max + k * (2.0 * c->a_max / TS_CELLS); }
+
+void ts_cells_uniform(ts_cells_t *c, double a_max)
+{
+    c->a_max = a_max;
+    double tot = 0;
+    for (int p = 0; p < TS_CELLS; p++) {
+        for (int q = 0; q < TS_CELLS; q++) {
+            c->m[p * TS_CELLS + q] = q < p ? 1.0 : (q == p ? 0.5 : 0.0);
+            tot += c->m[p * TS_CELLS + q];
+        }
+    }
+    for (int k = 0; k < TS_CELLS * TS_CELLS; k++) {
+        c->m[k] /= tot;
+    }
+}
+
+static int cell_of(const ts_cells_t *c, double t)
+{
+    int k = (int)floor((t + c->a_max) / (2.0 * c->a_max / TS_CELLS));
+    return k < 0 ? 0 : (k >= TS_CELLS ? TS_CELLS - 1 : k);
+}
+
+void ts_cells_from_plant(ts_cells_t *c, const rs_plant *p)
+{
+    const int n = rs_plant_n(p);
+    const double a = rs_plant_a_max(p);
+    static double w[1100 * 1100];
+    rs_plant_weights(p, w, n * n);
+    memset(c, 0, sizeof(*c));
+    c->a_max = a;
+    const double hf = 2.0 * a / n;
+    for (int i = 0; i < n; i++) {
+        const int ci = cell_of(c, -a + (i + 0.5) * hf);
+        for (int j = 0; j <= i; j++) {
+            const int cj = cell_of(c, -a + (j + 0.5) * hf);
+            c->m[ci * TS_CELLS + (cj <= ci ? cj : ci)] += w[i * n + j];
+        }
+    }
+}
+
+double ts_cells_total(const ts_cells_t *c)
+{
+    double t = 0;
+    for (int k = 0; k < TS_CELLS * TS_CELLS; k++) {
+        t += c->m[k];
+    }
+    return t;
+}
+
+void ts_fine_weights(const ts_cells_t *c, int m, double *out)
+{
+    const int nf = TS_CELLS * m;
+    for (int i = 0; i < nf; i++) {
+        for (int j = 0; j < nf; j++) {
+            const int p = i / m, q = j / m;
+            double v = 0;
+            if (j <= i) {
+                if (q < p) {
+                    v = c->m[p * TS_CELLS + q] / (double)(m * m);
+                } else {
+                    v = c->m[p * TS_CELLS + p] / (double)(m * (m + 1) / 2);
+                }
+            }
+            out[i * nf + j] = v;
+        }
+    }
+}
+
+void ts_everett_nodes(const ts_cells_t *c, double *F)
+{
+    for (int j = 0; j < TS_N; j++) {
+        F[j * TS_N + j] = 0;
+        for (int i = j + 1; i < TS_N; i++) {
+            double s = F[(i - 1) * TS_N + j];
+            for (int q = j; q <= i - 1; q++) {
+                s += c->m[(i - 1) * TS_CELLS + q];
+            }
+            F[i * TS_N + j] = s;
+        }
+    }
+}
+
+static void wr16(uint8_t *p, unsigned v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
+static void wr32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); p[2] = (uint8_t)(v >> 16); p[3] = (uint8_t)(v >> 24);
+}
+
+void ts_fix_crc(uint8_t *buf, size_t len)
+{
+    uint32_t crc = rm_crc32(0, buf, 60);
+    if (len > RM_TABLE_HEADER_SIZE) {
+        crc = rm_crc32(crc, buf + RM_TABLE_HEADER_SIZE, len - RM_TABLE_HEADER_SIZE);
+    }
+    wr32(buf + 60, crc);
+}
+
+void ts_write_blob(const ts_cells_t *c, double gain_override, double offset, uint8_t *buf)
+{
+    const double tot = ts_cells_total(c);
+    /* integer cell masses (Q1.30 of the normalized total), then exact integer sums */
+    static int64_t mq[TS_CELLS * TS_CELLS];
+    /* cumulative rounding: every mass >= 0 and the total is exactly 1.0 */
+    double acc = 0;
+    int64_t prev = 0;
+    for (int k = 0; k < TS_CELLS * TS_CELLS; k++) {
+        acc += c->m[k] / tot * (double)RM_EV_ONE;
+        const int64_t r = llround(acc);
+        mq[k] = r - prev;
+        prev = r;
+    }
+    memset(buf, 0, RM_TABLE_BLOB_BYTES);
+    memcpy(buf, RM_TABLE_MAGIC, 4);
+    wr16(buf + 4, RM_TABLE_VERSION);
+    wr16(buf + 6, RM_TABLE_HEADER_SIZE);
+    wr16(buf + 8, TS_N);
+    buf[10] = RM_EV_FRAC_BITS;
+    buf[11] = RM_VOLT_FRAC_BITS;
+    buf[12] = RM_Y_FRAC_BITS;
+    buf[13] = RM_GAIN_FRAC_BITS;
+    buf[14] = RM_TABLE_LAYOUT_PACKED_LOWER;
+    wr32(buf + 16, (uint32_t)ts_qv(c->a_max));
+    wr32(buf + 20, (uint32_t)llround((gain_override > 0 ? gain_override : tot) * RM_GAIN_ONE));
+    wr32(buf + 24, (uint32_t)ts_qy(offset));
+    wr32(buf + 28, (uint32_t)RM_TABLE_PAYLOAD_BYTES);
+    uint8_t *pl = buf + RM_TABLE_HEADER_SIZE;
+    static int64_t F[TS_N * TS_N];
+    for (int j = 0; j < TS_N; j++) {
+        F[j * TS_N + j] = 0;
+        for (int i = j + 1; i < TS_N; i++) {
+            int64_t s = F[(i - 1) * TS_N + j];
+            for (int q = j; q <= i - 1; q++) {
+                s += mq[(i - 1) * TS_CELLS + q];
+            }
+            F[i * TS_N + j] = s;
+        }
+    }
+    for (int i = 0; i < TS_N; i++) {
+        for (int j = 0; j <= i; j++) {
+            wr32(pl + 4 * (i * (i + 1) / 2 + j), (uint32_t)(int32_t)F[i * TS_N + j]);
+        }
+    }
+    ts_fix_crc(buf, RM_TABLE_BLOB_BYTES);
+}
+
+int32_t ts_qv(double v) { return (int32_t)llround(v * RM_VOLT_ONE); }
+int32_t ts_qy(double y) { return (int32_t)llround(y * RM_Y_ONE); }
+
+static double ov(double lo1, double hi1, double lo2, double hi2)
+{
+    const double lo = lo1 > lo2 ? lo1 : lo2, hi = hi1 < hi2 ? hi1 : hi2;
+    return hi > lo ? hi - lo : 0.0;
+}
+
+double ts_ref_everett(const ts_cells_t *c, double a, double b)
+{
+    if (a <= b) {
+        return 0.0;
+    }
+    const double h = 2.0 * c->a_max / TS_CELLS;
+    double s = 0;
+    for (int p = 0; p < TS_CELLS; p++) {
+        const double oa = ov(node(c, p), node(c, p + 1), b, a);
+        if (oa <= 0) {
+            continue;
+        }
+        for (int q = 0; q < p; q++) {
+            const double m = c->m[p * TS_CELLS + q];
+            if (m != 0.0) {
+                s += m * oa * ov(node(c, q), node(c, q + 1), b, a) / (h * h);
+            }
+        }
+        const double lo = b > node(c, p) ? b : node(c, p), hi = a < node(c, p + 1) ? a : node(c, p + 1);
+        if (hi > lo) {
+            s += c->m[p * TS_CELLS + p] * (hi - lo) * (hi - lo) / (h * h);
+        }
+    }
+    return s;
+}
+
+void ts_ref_init(ts_ref_t *r, const ts_cells_t *c)
+{
+    r->c = c;
+    r->pts[0] = -c->a_max;
+    r->n = 1;
+}
+
+void ts_ref_apply(ts_ref_t *r, double u)
+{
+    if (u > r->c->a_max) u = r->c->a_max;
+    if (u < -r->c->a_max) u = -r->c->a_max;
+    double *p = r->pts;
+    int n = r->n;
+    if (u == p[n - 1]) return;
+    if (n >= 2 && ((p[n - 1] > p[n - 2]) ? (u > p[n - 1]) : (u < p[n - 1]))) {
+        p[n - 1] = u;
+    } else {
+        p[n++] = u;
+    }
+    while (n >= 3 && fabs(p[n - 1] - p[n - 2]) >= fabs(p[n - 2] - p[n - 3])) {
+        if (n == 3) {
+            p[0] = p[2];
+            n = 1;
+            break;
+        }
+        p[n - 3] = p[n - 1];
+        n -= 2;
+    }
+    r->n = n;
+}
+
+double ts_ref_output(const ts_ref_t *r)
+{
+    const double tot = ts_cells_total(r->c);
+    double y = r->pts[0] > 0 ? tot : -tot;
+    for (int k = 1; k < r->n; k++) {
+        const double a = r->pts[k - 1], b = r->pts[k];
+        y += b > a ? 2 * ts_ref_everett(r->c, b, a) : -2 * ts_ref_everett(r->c, a, b);
+    }
+    return y;
+}
+
+double ts_ref_rho(const ts_cells_t *c, double A, int reset_sign)
+{
+    ts_ref_t r;
+    ts_ref_init(&r, c);
+    ts_ref_apply(&r, reset_sign * c->a_max);
+    ts_ref_apply(&r, 0);
+    ts_ref_apply(&r, A);
+    ts_ref_apply(&r, 0);
+    return ts_ref_output(&r);
+}
+
+static void deliver(ts_bench_t *b)
+{
+    int k = 0;
+    while (k < b->pend_n) {
+        if ((int32_t)(b->now - b->pend_t[k]) >= 0) {
+            rm_core_on_measurement(b->core, b->now, b->pend_ch[k], b->pend_y[k]);
+            b->measurements++;
+            b->pend_n--;
+            b->pend_ch[k] = b->pend_ch[b->pend_n];
+            b->pend_t[k] = b->pend_t[b->pend_n];
+            b->pend_y[k] = b->pend_y[b->pend_n];
+        } else {
+            k++;
+        }
+    }
+}
+
+int ts_bench_step(ts_bench_t *b)
+{
+    rm_segment_t segs[64];
+    deliver(b);
+    const int n = rm_core_tick(b->core, b->now, segs, 64);
+    if (n < 0) {
+        return n;
+    }
+    for (int k = 0; k < n; k++) {
+        const rm_segment_t *s = &segs[k];
+        const int32_t av = s->voltage < 0 ? -s->voltage : s->voltage;
+        if (av > b->max_abs_v) b->max_abs_v = av;
+        rs_plant_apply(b->plants[s->channel], ts_v(s->voltage));
+        b->segments++;
+        if (s->measure && !b->drop_measurements && b->pend_n < 1024) {
+            double y = rs_plant_measure(b->plants[s->channel]);
+            int32_t q = ts_qy(y);
+            if (q <= RM_Y_WIRE_MIN) q = RM_Y_WIRE_MIN + 1;
+            if (q > RM_Y_WIRE_MAX) q = RM_Y_WIRE_MAX;
+            b->pend_ch[b->pend_n] = s->channel;
+            b->pend_t[b->pend_n] = b->now + b->meas_delay;
+            b->pend_y[b->pend_n] = q;
+            b->pend_n++;
+        }
+    }
+    b->now += b->dt;
+    return n;
+}
+
+int ts_bench_run(ts_bench_t *b, uint32_t max_us)
+{
+    const uint32_t start = b->now;
+    for (;;) {
+        int rc = ts_bench_step(b);
+        if (rc < 0) return rc;
+        int busy = 0;
+        for (uint16_t i = 0; i < b->core->cfg.channels; i++) {
+            const uint8_t st = b->core->ch[i].state;
+            if (st != RM_STATE_HOLD && st != RM_STATE_IDLE && st != RM_STATE_FAULT) busy = 1;
+            if (b->core->ch[i].flags & 0x05U) busy = 1; /* amp held / ramp pending */
+        }
+        if (!busy && b->pend_n == 0) return 0;
+        if (b->now - start > max_us) return 1;
+    }
+}

@@ -1,0 +1,326 @@
+/* The fixed-point model against (1) its exact double reference (same piecewise-constant cell
+ * density, summed cell overlaps) on random histories, and (2) the sim's relay-grid plant
+ * (sim_c.h) refined m x m inside each cell, which converges to the same density; plus
+ * wiping-out, reset, merging, rho, rho', rho^-1. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <cmocka.h>
+
+#include "support.h"
+
+/* Bound of |fixed - reference| (normalized units): position quantization (2^-16 cell) times the
+ * largest slope, plus Q1.30 rounding of each Everett term and the final Q11.20 rounding; well
+ * under the 1e-4-of-full-scale goal. */
+#define FW_REF_BOUND 1e-5
+
+static _Alignas(8) uint8_t blob_u[RM_TABLE_BLOB_BYTES], blob_g[RM_TABLE_BLOB_BYTES];
+static ts_cells_t cu, cg;
+static rm_table_t tu, tg;
+
+static uint64_t rng = 88172645463325252ULL;
+static double urand(void)
+{
+    rng ^= rng << 13;
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    return (double)(rng >> 11) / 9007199254740992.0;
+}
+
+static int setup(void **st)
+{
+    (void)st;
+    ts_cells_uniform(&cu, 400.0);
+    ts_write_blob(&cu, 0, 0, blob_u);
+    if (rm_table_from_blob(blob_u, sizeof(blob_u), &tu) != 0) return -1;
+    rs_plant *g = rs_plant_new_gaussian(252, 400.0, 100.0, 80.0, 150.0, 0);
+    if (g == NULL) return -1;
+    ts_cells_from_plant(&cg, g);
+    rs_plant_free(g);
+    ts_write_blob(&cg, 0, 0, blob_g);
+    if (rm_table_from_blob(blob_g, sizeof(blob_g), &tg) != 0) return -1;
+    return 0;
+}
+
+static double fw_out(const rm_model_t *m) { return ts_y(rm_model_output(m)); }
+
+static void random_histories(const rm_table_t *t, const ts_cells_t *c, const char *name)
+{
+    double max_err = 0;
+    for (int h = 0; h < 40; h++) {
+        rm_model_t m;
+        ts_ref_t r;
+        assert_int_equal(rm_model_init(&m, t, RM_GAIN_ONE, 0), 0);
+        ts_ref_init(&r, c);
+        double amp = 400.0;
+        for (int k = 0; k < 60; k++) {
+            /* mix: uniform random inputs and decaying oscillations (deep memory) */
+            double u = (h % 2 == 0) ? (2 * urand() - 1) * 400.0 : ((k % 2) ? amp : -amp) * (0.5 + 0.5 * urand());
+            amp *= 0.93;
+            const int32_t q = ts_qv(u);
+            assert_int_equal(rm_model_apply(&m, q), 0);
+            ts_ref_apply(&r, ts_v(q));
+            if (m.merges == 0) {
+                const double e = fabs(fw_out(&m) - ts_ref_output(&r) * (double)t->gain / RM_GAIN_ONE);
+                if (e > max_err) max_err = e;
+            }
+        }
+    }
+    printf("# %s: max |fixed - reference| over random histories = %.3g\n", name, max_err);
+    assert_true(max_err <= FW_REF_BOUND);
+}
+
+static void test_vs_reference(void **st)
+{
+    (void)st;
+    random_histories(&tu, &cu, "uniform");
+    random_histories(&tg, &cg, "gaussian");
+}
+
+static void test_everett_nodes_exact(void **st)
+{
+    (void)st;
+    /* at grid nodes the interpolation returns the table value exactly */
+    const double h = 800.0 / TS_CELLS;
+    for (int i = 0; i < TS_N; i += 7) {
+        for (int j = 0; j <= i; j += 5) {
+            const int32_t a = ts_qv(-400.0 + i * h), b = ts_qv(-400.0 + j * h);
+            const int32_t e = rm_everett(&tg, a, b);
+            if (abs(e - rm_table_at(&tg, (unsigned)i, (unsigned)j)) > 2200) printf("i=%d j=%d %d %d\n", i, j, e, rm_table_at(&tg, (unsigned)i, (unsigned)j));
+            assert_true(abs(e - rm_table_at(&tg, (unsigned)i, (unsigned)j)) <= 2200); /* 2e-6: node voltages are rounded to 1/2048 V */
+        }
+    }
+    assert_int_equal(rm_everett(&tu, RM_VOLTS(400), -RM_VOLTS(400)), RM_EV_ONE);
+    assert_int_equal(rm_everett(&tu, RM_VOLTS(10), RM_VOLTS(10)), 0);
+    assert_int_equal(rm_everett(&tu, RM_VOLTS(10), RM_VOLTS(20)), 0);
+    /* continuity across a node and across the diagonal */
+    const int32_t node = ts_qv(-400.0 + 20 * h);
+    const int32_t l = rm_everett(&tg, node - 1, ts_qv(-300)), r = rm_everett(&tg, node + 1, ts_qv(-300));
+    assert_true(abs(r - l) < 2000); /* 2 LSB of voltage: tiny change */
+    assert_true(rm_everett(&tg, node + 2, node) < 50);
+}
+
+static void test_vs_sim_relay_grid(void **st)
+{
+    (void)st;
+    const int msub = 16, nf = TS_CELLS * msub; /* 1008 relays per axis */
+    static double w[TS_CELLS * 16 * TS_CELLS * 16];
+    for (int which = 0; which < 2; which++) {
+        const ts_cells_t *c = which ? &cg : &cu;
+        const rm_table_t *t = which ? &tg : &tu;
+        ts_fine_weights(c, msub, w);
+        rs_plant *p = rs_plant_new_weights(nf, 400.0, w, 0);
+        assert_non_null(p);
+        /* bound: each stored extremum and the input may be off by one fine relay strip */
+        double strip = 0;
+        for (int i = 0; i < nf; i++) {
+            double col = 0, row = 0;
+            for (int j = 0; j < nf; j++) {
+                col += w[i * nf + j];
+                row += w[j * nf + i];
+            }
+            if (col > strip) strip = col;
+            if (row > strip) strip = row;
+        }
+        double max_err = 0, max_bound = 0;
+        for (int h = 0; h < 10; h++) {
+            rm_model_t m;
+            assert_int_equal(rm_model_init(&m, t, RM_GAIN_ONE, 0), 0);
+            rs_plant_set_negative_saturation(p);
+            for (int k = 0; k < 30; k++) {
+                const int32_t q = ts_qv((2 * urand() - 1) * 400.0);
+                rm_model_apply(&m, q);
+                const double ys = rs_plant_apply(p, ts_v(q));
+                const double bound = 2.0 * strip * (m.n + 1) + FW_REF_BOUND;
+                const double e = fabs(fw_out(&m) - ys);
+                if (e > max_err) max_err = e;
+                if (bound > max_bound) max_bound = bound;
+                assert_true(e <= bound);
+            }
+        }
+        printf("# %s vs sim relay grid n=%d: max |err| = %.3g (bound per step 2*strip*(points+1), strip = %.3g, max %.3g)\n",
+               which ? "gaussian" : "uniform", nf, max_err, strip, max_bound);
+        rs_plant_free(p);
+    }
+}
+
+static void test_wiping_out_and_reset(void **st)
+{
+    (void)st;
+    rm_model_t m, f;
+    rm_model_init(&m, &tg, RM_GAIN_ONE, 0);
+    const int32_t h1[] = {RM_VOLTS(300), -RM_VOLTS(200), RM_VOLTS(100), -RM_VOLTS(50)};
+    for (int k = 0; k < 4; k++) rm_model_apply(&m, h1[k]);
+    assert_int_equal(m.n, 5);
+    /* 350 V passes 300 V: 300, -200, 100, -50 are all wiped -> [-A_max, 350] */
+    rm_model_apply(&m, RM_VOLTS(350));
+    assert_int_equal(m.n, 2);
+    assert_int_equal(m.pts[1], RM_VOLTS(350));
+    rm_model_init(&f, &tg, RM_GAIN_ONE, 0);
+    rm_model_apply(&f, RM_VOLTS(350));
+    assert_int_equal(rm_model_output(&m), rm_model_output(&f));
+    /* partial wipe: ..., 350, -300, 200, -100 then 250 wipes (200, -100) */
+    rm_model_apply(&m, -RM_VOLTS(300));
+    rm_model_apply(&m, RM_VOLTS(200));
+    rm_model_apply(&m, -RM_VOLTS(100));
+    rm_model_apply(&m, RM_VOLTS(250));
+    assert_int_equal(m.n, 4);
+    rm_model_init(&f, &tg, RM_GAIN_ONE, 0);
+    rm_model_apply(&f, RM_VOLTS(350));
+    rm_model_apply(&f, -RM_VOLTS(300));
+    rm_model_apply(&f, RM_VOLTS(250));
+    assert_true(abs(rm_model_output(&m) - rm_model_output(&f)) <= 2);
+    /* reset to -A_max wipes everything */
+    rm_model_apply(&m, -RM_VOLTS(400));
+    assert_int_equal(m.n, 1);
+    rm_model_init(&f, &tg, RM_GAIN_ONE, 0);
+    assert_int_equal(rm_model_output(&m), rm_model_output(&f));
+    /* positive saturation */
+    rm_model_apply(&m, RM_VOLTS(400));
+    assert_int_equal(m.n, 1);
+    assert_int_equal(m.y, rm_table_at(&tg, RM_MODEL_LEVELS - 1, 0));
+    /* out of range refused, state unchanged */
+    rm_model_t before = m;
+    assert_int_equal(rm_model_apply(&m, RM_VOLTS(400) + 1), -RM_ERR_INVALID_ARGUMENT);
+    assert_memory_equal(&m, &before, sizeof(m));
+}
+
+static void test_depth_bound_merge(void **st)
+{
+    (void)st;
+    rm_model_t m;
+    ts_ref_t r;
+    rm_model_init(&m, &tu, RM_GAIN_ONE, 0);
+    ts_ref_init(&r, &cu);
+    /* a slowly shrinking oscillation: 40 nested extrema, more than RM_MODEL_DEPTH */
+    double amp = 390.0, seg_at_first_merge = 0;
+    for (int k = 0; k < 40; k++) {
+        const int32_t q = ts_qv((k % 2) ? amp : -amp);
+        rm_model_apply(&m, q);
+        ts_ref_apply(&r, ts_v(q));
+        if (m.merges == 1 && seg_at_first_merge == 0) seg_at_first_merge = 2 * amp;
+        amp *= 0.9;
+        assert_true(m.n <= RM_MODEL_DEPTH);
+    }
+    assert_true(m.merges > 0);
+    /* error of all merges: each at most 2 w_max * (span)^2 with span <= the segment length when
+     * merging began; uniform density w = 1 / (2 A_max^2) */
+    const double wmax = 1.0 / (2 * 400.0 * 400.0);
+    const double bound = m.merges * 2 * wmax * seg_at_first_merge * seg_at_first_merge + FW_REF_BOUND;
+    const double e = fabs(fw_out(&m) - ts_ref_output(&r));
+    printf("# merges %u: |err| = %.3g (bound %.3g)\n", m.merges, e, bound);
+    assert_true(e <= bound);
+}
+
+static void test_rho_drho_inv(void **st)
+{
+    (void)st;
+    for (int which = 0; which < 2; which++) {
+        const rm_table_t *t = which ? &tg : &tu;
+        const ts_cells_t *c = which ? &cg : &cu;
+        rm_model_t m;
+        rm_model_init(&m, t, RM_GAIN_ONE, 0);
+        rm_model_apply(&m, RM_VOLTS(123)); /* the interface does not matter after a reset */
+        const rm_model_t before = m;
+        double max_e = 0, max_de = 0;
+        for (int s = -1; s <= 1; s += 2) {
+            for (int k = 0; k <= 200; k++) {
+                const double A = -s * 400.0 * k / 200.0 * (k % 3 == 1 ? 0.997 : 1.0);
+                const int32_t qa = ts_qv(A);
+                int32_t y, sl;
+                assert_int_equal(rm_model_rho(&m, qa, s, &y), 0);
+                const double ref = ts_ref_rho(c, ts_v(qa), s);
+                const double e = fabs(ts_y(y) - ref);
+                if (e > max_e) max_e = e;
+                assert_int_equal(rm_model_drho(&m, qa, s, &sl), 0);
+                if (k < 200) {
+                    const double d = 1e-3;
+                    /* one-sided inside the side at its end A = 0 of the mirrored side */
+                    const double fd = (s > 0 && k == 0) ? (ref - ts_ref_rho(c, ts_v(qa) - d, s)) / d
+                                                        : (ts_ref_rho(c, ts_v(qa) + d, s) - ref) / d;
+                    const double de = fabs((double)sl / (1 << RM_SLOPE_FRAC_BITS) - fd);
+                    if (de > max_de) max_de = de;
+                    if (!(de <= 1e-6 + 1e-3 * fabs(fd))) printf("s=%d A=%.4f slope=%.9g fd=%.9g\n", s, ts_v(qa), (double)sl / (1 << RM_SLOPE_FRAC_BITS), fd);
+                    assert_true(de <= 1e-6 + 1e-3 * fabs(fd));
+                }
+                /* inverse: smallest |A| reaching y */
+                int32_t ai;
+                assert_int_equal(rm_model_rho_inv(&m, y, s, &ai), 0);
+                int32_t yi;
+                rm_model_rho(&m, ai, s, &yi);
+                if (s < 0) {
+                    assert_true(yi >= y);
+                    if (ai > 0) {
+                        int32_t yb;
+                        rm_model_rho(&m, ai - 1, s, &yb);
+                        assert_true(yb < y);
+                    }
+                } else {
+                    assert_true(yi <= y);
+                    if (ai < 0) {
+                        int32_t yb;
+                        rm_model_rho(&m, ai + 1, s, &yb);
+                        assert_true(yb > y);
+                    }
+                }
+            }
+        }
+        printf("# %s: max |rho - ref| = %.3g, max |rho' - finite difference| = %.3g /V\n", which ? "gaussian" : "uniform",
+               max_e, max_de);
+        assert_true(max_e <= FW_REF_BOUND);
+        assert_memory_equal(&m, &before, sizeof(m)); /* rho, rho', rho^-1 never change the state */
+        /* monotone */
+        int32_t prev = INT32_MIN;
+        for (int32_t a = 0; a <= RM_VOLTS(400); a += 997) {
+            int32_t y;
+            rm_model_rho(&m, a, -1, &y);
+            assert_true(y >= prev);
+            prev = y;
+        }
+        /* out of range: clamped inverse, refused rho */
+        int32_t a, y;
+        assert_int_equal(rm_model_rho_inv(&m, 3 * RM_Y_ONE / 2, -1, &a), 0);
+        assert_int_equal(a, RM_VOLTS(400));
+        assert_int_equal(rm_model_rho_inv(&m, -3 * RM_Y_ONE / 2, 1, &a), 0);
+        assert_int_equal(a, -RM_VOLTS(400));
+        assert_int_equal(rm_model_rho(&m, -1, -1, &y), -RM_ERR_INVALID_ARGUMENT);
+        assert_int_equal(rm_model_rho(&m, 1, 1, &y), -RM_ERR_INVALID_ARGUMENT);
+        assert_int_equal(rm_model_rho(&m, 0, 0, &y), -RM_ERR_INVALID_ARGUMENT);
+    }
+    /* uniform: rho(A) = -1/2 + A / A_max, slope 1/400 per volt */
+    rm_model_t m;
+    rm_model_init(&m, &tu, RM_GAIN_ONE, 0);
+    int32_t y, sl;
+    rm_model_rho(&m, RM_VOLTS(200), -1, &y);
+    assert_true(fabs(ts_y(y) - 0.0) < 1e-5);
+    rm_model_drho(&m, RM_VOLTS(200), -1, &sl);
+    assert_true(fabs((double)sl / (1 << 24) - 1.0 / 400.0) < 1e-6);
+}
+
+static void test_gain_offset(void **st)
+{
+    (void)st;
+    rm_model_t a, b;
+    rm_model_init(&a, &tg, RM_GAIN_ONE, 0);
+    rm_model_init(&b, &tg, RM_GAIN_ONE + RM_GAIN_ONE / 5, RM_Y_ONE / 10);
+    rm_model_apply(&a, RM_VOLTS(77));
+    rm_model_apply(&b, RM_VOLTS(77));
+    assert_true(fabs(ts_y(rm_model_output(&b)) - (1.2 * ts_y(rm_model_output(&a)) + 0.1)) < 3e-6);
+    assert_int_equal(rm_model_init(&a, &tg, 0, 0), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_model_init(&a, NULL, RM_GAIN_ONE, 0), -RM_ERR_INVALID_ARGUMENT);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_everett_nodes_exact), cmocka_unit_test(test_vs_reference),
+        cmocka_unit_test(test_vs_sim_relay_grid),   cmocka_unit_test(test_wiping_out_and_reset),
+        cmocka_unit_test(test_depth_bound_merge),   cmocka_unit_test(test_rho_drho_inv),
+        cmocka_unit_test(test_gain_offset),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}

@@ -1,0 +1,141 @@
+/* Table blobs: a valid blob loads (zero copy); every kind of bad blob is rejected with its
+ * own error code. The blob is written in C (support.c), so ctest needs no Python. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "support.h"
+
+static _Alignas(8) uint8_t blob[RM_TABLE_BLOB_BYTES + 8];
+static ts_cells_t cells;
+
+static int setup(void **st)
+{
+    (void)st;
+    ts_cells_uniform(&cells, 400.0);
+    ts_write_blob(&cells, 0, 0, blob);
+    return 0;
+}
+
+static void wr32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); p[2] = (uint8_t)(v >> 16); p[3] = (uint8_t)(v >> 24);
+}
+
+static void test_valid(void **st)
+{
+    (void)st;
+    rm_table_t t;
+    assert_int_equal(rm_table_from_blob(blob, RM_TABLE_BLOB_BYTES, &t), 0);
+    assert_ptr_equal((const void *)t.everett, (const void *)(blob + RM_TABLE_HEADER_SIZE)); /* zero copy */
+    assert_int_equal(t.a_max, RM_VOLTS(400));
+    assert_int_equal(t.levels, RM_MODEL_LEVELS);
+    assert_int_equal(rm_table_at(&t, RM_MODEL_LEVELS - 1, 0), RM_EV_ONE);
+    assert_int_equal(t.gain, RM_GAIN_ONE);
+}
+
+static void expect(uint8_t *b, size_t len, int err)
+{
+    rm_table_t t;
+    memset(&t, 0xA5, sizeof(t));
+    rm_table_t before = t;
+    assert_int_equal(rm_table_from_blob(b, len, &t), -err);
+    assert_memory_equal(&t, &before, sizeof(t)); /* untouched on error */
+}
+
+static void with_change(size_t off, const uint8_t *bytes, size_t nb, int fix_crc, int err)
+{
+    static _Alignas(8) uint8_t b[RM_TABLE_BLOB_BYTES];
+    memcpy(b, blob, RM_TABLE_BLOB_BYTES);
+    memcpy(b + off, bytes, nb);
+    if (fix_crc) {
+        ts_fix_crc(b, RM_TABLE_BLOB_BYTES);
+    }
+    expect(b, RM_TABLE_BLOB_BYTES, err);
+}
+
+static void test_bad(void **st)
+{
+    (void)st;
+    rm_table_t t;
+    assert_int_equal(rm_table_from_blob(NULL, 10, &t), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_table_from_blob(blob, RM_TABLE_BLOB_BYTES, NULL), -RM_ERR_INVALID_ARGUMENT);
+    expect(blob, 10, RM_ERR_BLOB_LENGTH);
+    expect(blob, RM_TABLE_BLOB_BYTES - 4, RM_ERR_BLOB_LENGTH);
+    expect(blob, RM_TABLE_BLOB_BYTES + 4, RM_ERR_BLOB_LENGTH);
+    with_change(0, (const uint8_t *)"RMEX", 4, 1, RM_ERR_BLOB_MAGIC);
+    const uint8_t v2[2] = {2, 0};
+    with_change(4, v2, 2, 1, RM_ERR_BLOB_VERSION);
+    const uint8_t l32[2] = {32, 0};
+    with_change(8, l32, 2, 1, RM_ERR_BLOB_LEVELS);
+    const uint8_t fb[1] = {29};
+    with_change(10, fb, 1, 1, RM_ERR_BLOB_FORMAT);
+    const uint8_t lay[1] = {1};
+    with_change(14, lay, 1, 1, RM_ERR_BLOB_FORMAT);
+    uint8_t pl[4];
+    wr32(pl, RM_TABLE_PAYLOAD_BYTES - 4);
+    with_change(28, pl, 4, 1, RM_ERR_BLOB_LENGTH);
+    /* CRC: flip one payload bit without fixing the CRC; and a header bit */
+    const uint8_t junk[1] = {0x5A};
+    with_change(RM_TABLE_HEADER_SIZE + 100, junk, 1, 0, RM_ERR_BLOB_CRC);
+    with_change(40, junk, 1, 0, RM_ERR_BLOB_CRC);
+    /* A_max: 0, negative, above 511 V */
+    uint8_t am[4];
+    wr32(am, 0);
+    with_change(16, am, 4, 1, RM_ERR_BLOB_A_MAX);
+    wr32(am, (uint32_t)(int32_t)-RM_VOLTS(400));
+    with_change(16, am, 4, 1, RM_ERR_BLOB_A_MAX);
+    wr32(am, (uint32_t)(RM_A_MAX_WIRE + 1));
+    with_change(16, am, 4, 1, RM_ERR_BLOB_A_MAX);
+    wr32(am, (uint32_t)RM_A_MAX_WIRE); /* the limit itself is fine */
+    {
+        static _Alignas(8) uint8_t b[RM_TABLE_BLOB_BYTES];
+        memcpy(b, blob, sizeof(b));
+        memcpy(b + 16, am, 4);
+        ts_fix_crc(b, sizeof(b));
+        assert_int_equal(rm_table_from_blob(b, sizeof(b), &t), 0);
+    }
+    /* gain <= 0 */
+    wr32(am, 0);
+    with_change(20, am, 4, 1, RM_ERR_BLOB_FORMAT);
+    /* non-monotone: make one interior value larger (a negative neighbouring cell mass) */
+    {
+        const size_t i = 30, j = 10;
+        const size_t off = RM_TABLE_HEADER_SIZE + 4 * (i * (i + 1) / 2 + j);
+        uint32_t v = (uint32_t)blob[off] | ((uint32_t)blob[off + 1] << 8) | ((uint32_t)blob[off + 2] << 16) |
+                     ((uint32_t)blob[off + 3] << 24);
+        wr32(pl, v + 1000000U); /* > one cell mass */
+        with_change(off, pl, 4, 1, RM_ERR_BLOB_MONOTONE);
+        /* a nonzero diagonal */
+        const size_t offd = RM_TABLE_HEADER_SIZE + 4 * (5 * 6 / 2 + 5);
+        wr32(pl, 1);
+        with_change(offd, pl, 4, 1, RM_ERR_BLOB_MONOTONE);
+    }
+    /* misaligned payload */
+    memmove(blob + 1, blob, RM_TABLE_BLOB_BYTES);
+    expect(blob + 1, RM_TABLE_BLOB_BYTES, RM_ERR_BLOB_ALIGNMENT);
+    memmove(blob, blob + 1, RM_TABLE_BLOB_BYTES);
+    assert_int_equal(rm_table_from_blob(blob, RM_TABLE_BLOB_BYTES, &t), 0);
+}
+
+static void test_crc(void **st)
+{
+    (void)st;
+    /* the standard check value of CRC-32/ISO-HDLC (= zlib.crc32) */
+    assert_int_equal(rm_crc32(0, (const uint8_t *)"123456789", 9), 0xCBF43926U);
+    const uint32_t a = rm_crc32(0, (const uint8_t *)"1234", 4);
+    assert_int_equal(rm_crc32(a, (const uint8_t *)"56789", 5), 0xCBF43926U);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_valid, setup),
+        cmocka_unit_test_setup(test_bad, setup),
+        cmocka_unit_test(test_crc),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
