@@ -90,8 +90,11 @@ static void test_everett_nodes_exact(void **st)
         for (int j = 0; j <= i; j += 5) {
             const int32_t a = ts_qv(-400.0 + i * h), b = ts_qv(-400.0 + j * h);
             const int32_t e = rm_everett(&tg, a, b);
-            if (abs(e - rm_table_at(&tg, (unsigned)i, (unsigned)j)) > 2200) printf("i=%d j=%d %d %d\n", i, j, e, rm_table_at(&tg, (unsigned)i, (unsigned)j));
-            assert_true(abs(e - rm_table_at(&tg, (unsigned)i, (unsigned)j)) <= 2200); /* 2e-6: node voltages are rounded to 1/2048 V */
+            /* node voltages are rounded to 1/2048 V: compare with the exact E at the rounded
+             * voltages, and with the table value within the slope times the rounding */
+            const double ref = ts_ref_everett(&cg, ts_v(a), ts_v(b));
+            assert_true(fabs((double)e / RM_EV_ONE - ref) <= FW_REF_BOUND / 2); /* Q16 grid position */
+            assert_true(abs(e - rm_table_at(&tg, (unsigned)i, (unsigned)j)) <= 8000);
         }
     }
     assert_int_equal(rm_everett(&tu, RM_VOLTS(400), -RM_VOLTS(400)), RM_EV_ONE);
