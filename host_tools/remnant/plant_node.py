@@ -122,6 +122,54 @@ class PlantServer:
                 np.array(volts, dtype=np.float64) * self.vscale, np.array(seqs), bad)
 
     # ------------------------------------------------------------------ handle
+    def _handle_one(self, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
+        """One DriveSegments frame with plain Python (cheaper than numpy for small bursts)."""
+        st = self.stats
+        hdr, slots = self.drive.unpack(data)
+        if not 1 <= hdr["Count"] <= self.drive.n_slots:
+            st.frames_bad += 1
+        node = can_id & 0xF
+        base = self.node_index[node] * self.C
+        ci, mi, vi, C, vscale = self._ci, self._mi, self._vi, self.C, self.vscale
+        batches: list[list[tuple]] = []
+        rank: dict[int, int] = {}
+        for sl in slots:
+            ch = sl[ci]
+            if ch >= C:
+                st.segments_bad += 1
+                continue
+            r = rank.get(ch, 0)
+            rank[ch] = r + 1
+            if r == len(batches):
+                batches.append([])
+            batches[r].append((base + ch, sl[vi] * vscale, sl[mi], ch))
+            st.segments += 1
+        res_ch, res_raw = [], []
+        lo, hi, rs = RAW_SENSOR_LOST + 1, (1 << 21) - 1, self.rscale
+        for b in batches:
+            g = np.fromiter((x[0] for x in b), dtype=np.int64, count=len(b))
+            v = np.fromiter((x[1] for x in b), dtype=np.float64, count=len(b))
+            self.plant.apply(g, v)
+            st.batches += 1
+            mg = [x for x in b if x[2]]
+            if mg:
+                y = self.plant.measure(np.fromiter((x[0] for x in mg), dtype=np.int64, count=len(mg)))
+                for x, yy in zip(mg, y.tolist()):
+                    res_ch.append(x[3])
+                    res_raw.append(RAW_SENSOR_LOST if x[0] in self.sensor_lost
+                                   else max(lo, min(hi, round(yy / rs))))
+        if not res_ch:
+            return []
+        # back to segment order is batch order per channel; the node only needs channel + value
+        st.measurements += len(res_ch)
+        out = []
+        n_slots = self.meas.n_slots
+        mid = self.meas_base + node
+        for i in range(0, len(res_ch), n_slots):
+            out.append((mid, self.meas.pack({"Count": min(n_slots, len(res_ch) - i), "Seq": hdr["Seq"]},
+                                            list(zip(res_ch[i:i + n_slots], res_raw[i:i + n_slots])))))
+        return out
+
     def handle(self, ids: np.ndarray, data: np.ndarray) -> list[tuple[int, bytes]]:
         """Apply the DriveSegments frames (``ids`` (N,), ``data`` (N, 64) uint8, already checked
         for length) and return the Measurements frames to send as (can_id, 64-byte data)."""
@@ -137,6 +185,11 @@ class PlantServer:
             if n == 0:
                 return []
         st.frames_rx += n
+        if n < 8:
+            out = []
+            for k in range(n):
+                out += self._handle_one(int(ids[k]), data[k].tobytes())
+            return out
         frame, node, local, meas, volts, seqs, bad = self._segments(ids, data)
         st.frames_bad += bad
         ok = local < self.C
@@ -150,42 +203,67 @@ class PlantServer:
             if len(self.nodes) > 1 else np.zeros(len(node), dtype=np.int64)
         glob = np.ascontiguousarray(gidx * self.C + local, dtype=np.int64)
 
-        # batches of distinct channels, in order
-        results: dict[int, list[tuple[int, float]]] = {}  # frame index -> [(local ch, y)]
-        order = glob.tolist()
-        start = 0
-        seen: set[int] = set()
-        cuts = []
-        for i, ch in enumerate(order):
-            if ch in seen:
-                cuts.append((start, i))
-                start = i
-                seen = set()
-            seen.add(ch)
-        cuts.append((start, len(order)))
-        for a, b in cuts:
-            self.plant.apply(glob[a:b], np.ascontiguousarray(volts[a:b], dtype=np.float64))
+        # Batches of distinct channels: batch r holds every segment that is the r-th of its
+        # channel in this burst (a channel's segments keep their order; BatchPlant takes a
+        # channel once per batch). A measured segment is measured at the end of its batch,
+        # before the channel's next segment.
+        nseg = len(glob)
+        pos = np.arange(nseg)
+        order = np.argsort(glob, kind="stable")
+        g = glob[order]
+        first = np.empty(nseg, dtype=bool)
+        first[0] = True
+        np.not_equal(g[1:], g[:-1], out=first[1:])
+        rank_sorted = pos - np.maximum.accumulate(np.where(first, pos, 0))
+        rank = np.empty(nseg, dtype=np.int64)
+        rank[order] = rank_sorted
+        nb = int(rank_sorted.max()) + 1
+        m_pos, m_val = [], []
+        for r in range(nb):
+            sel = pos if nb == 1 else np.nonzero(rank == r)[0]
+            self.plant.apply(np.ascontiguousarray(glob[sel]), np.ascontiguousarray(volts[sel]))
             st.batches += 1
-            m = np.nonzero(meas[a:b])[0] + a
-            if len(m):
-                y = np.asarray(self.plant.measure(glob[m]), dtype=np.float64)
-                for j, yy in zip(m.tolist(), y.tolist()):
-                    results.setdefault(int(frame[j]), []).append((int(local[j]), yy, int(glob[j])))
-        out = []
+            ms = sel[meas[sel] != 0]
+            if len(ms):
+                m_pos.append(ms)
+                m_val.append(np.asarray(self.plant.measure(np.ascontiguousarray(glob[ms])),
+                                        dtype=np.float64))
+        if not m_pos:
+            return []
+        mp = np.concatenate(m_pos)
+        y = np.concatenate(m_val)
+        o = np.argsort(mp, kind="stable")  # back to segment order (grouped by frame)
+        mp, y = mp[o], y[o]
+        raw = np.clip(np.rint(y / self.rscale), RAW_SENSOR_LOST + 1, (1 << 21) - 1).astype(np.int64)
+        if self.sensor_lost:
+            raw[np.isin(glob[mp], list(self.sensor_lost))] = RAW_SENSOR_LOST
+        mf = frame[mp]
+        mch = local[mp]
+        st.measurements += len(mp)
+        # one Measurements frame per answered DriveSegments frame (15 slots >= its segments)
         n_slots = self.meas.n_slots
-        for k in sorted(results):
-            res = results[k]
-            can_id = self.meas_base + int(ids[k] & 0xF)
-            seq = int(seqs[k])
-            for i in range(0, len(res), n_slots):
-                chunk = res[i:i + n_slots]
-                slots = []
-                for ch, y, g in chunk:
-                    raw = RAW_SENSOR_LOST if g in self.sensor_lost else \
-                        max(RAW_SENSOR_LOST + 1, min((1 << 21) - 1, int(round(y / self.rscale))))
-                    slots.append((ch, raw))
-                out.append((can_id, self.meas.pack({"Count": len(chunk), "Seq": seq}, slots)))
-                st.measurements += len(chunk)
+        starts = np.r_[0, np.nonzero(mf[1:] != mf[:-1])[0] + 1]
+        counts = np.diff(np.r_[starts, len(mf)])
+        fr = mf[starts]
+        can_ids = (self.meas_base + (ids[fr] & 0xF)).tolist()
+        seq_f = np.asarray(seqs)[fr]
+        out = []
+        if len(fr) >= 4 and counts.max() <= n_slots:
+            slot_i = np.arange(len(mf)) - np.repeat(starts, counts)
+            chan = np.zeros((len(fr), n_slots), dtype=np.int64)
+            rem = np.zeros((len(fr), n_slots), dtype=np.int64)
+            row = np.repeat(np.arange(len(fr)), counts)
+            chan[row, slot_i] = mch
+            rem[row, slot_i] = raw
+            data = self.meas.pack_batch({"Count": counts, "Seq": seq_f}, {"Channel": chan, "Remnant": rem},
+                                        len(fr))
+            return [(cid, data[k].tobytes()) for k, cid in enumerate(can_ids)]
+        mch_l, raw_l = mch.tolist(), raw.tolist()
+        for k, (a, c) in enumerate(zip(starts.tolist(), counts.tolist())):
+            for i in range(a, a + c, n_slots):
+                j = min(i + n_slots, a + c)
+                out.append((can_ids[k], self.meas.pack({"Count": j - i, "Seq": int(seq_f[k])},
+                                                       list(zip(mch_l[i:j], raw_l[i:j])))))
         return out
 
 
