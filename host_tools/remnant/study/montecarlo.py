@@ -121,43 +121,43 @@ def load_weights(spec: str, n: int, a_max: float) -> tuple[np.ndarray, dict]:
         W = sim.weights_gaussian(n, a_max, g["mu"], g["s_w"], g["s_c"])
         return np.asarray(W), {"kind": "gaussian", **g}
     path = Path(spec)
-    if not path.exists():
+    if not path.is_file():
         raise StudyError(f"--weights: no such file: {spec} (use uniform, gaussian or a .npy/.csv file)")
-    W = _load_weight_file(path)
-    if W.ndim != 2 or W.shape[0] != W.shape[1]:
-        raise StudyError(f"--weights {spec}: expected a square n x n matrix, got shape {W.shape}")
-    if W.shape[0] != n:
-        raise StudyError(f"--weights {spec}: the matrix is {W.shape[0]} x {W.shape[0]} but --n is {n}")
-    if not np.all(np.isfinite(W)):
-        raise StudyError(f"--weights {spec}: the matrix has NaN or infinite entries")
-    if np.any(W < 0):
-        raise StudyError(f"--weights {spec}: negative weights (the remnant curve must be monotone)")
-    if np.any(np.triu(W, 1) != 0):
-        raise StudyError(f"--weights {spec}: entries above the diagonal (beta > alpha) must be 0")
+    W = _load_weight_file(path, n)
     if not W.sum() > 0:
         raise StudyError(f"--weights {spec}: all weights are zero")
     return W, {"kind": "file", "path": str(path), "sum": float(W.sum())}
 
 
-def _load_weight_file(path: Path) -> np.ndarray:
-    try:  # the sim's loader, when it exists
-        from remnant import weights as wmod  # type: ignore[attr-defined]
-
-        loader = getattr(wmod, "load_weights", None) or getattr(wmod, "load", None)
-    except ImportError:
-        loader = None
+def _load_weight_file(path: Path, n: int) -> np.ndarray:
+    """The sim's loader (remnant.weights: .npy, else CSV; checked), numpy as a fallback."""
     try:
-        if loader is not None:
-            return np.asarray(loader(path), dtype=float)
-        if path.suffix == ".npy":
-            return np.asarray(np.load(path, allow_pickle=False), dtype=float)
-        if path.suffix == ".csv":
-            return np.loadtxt(path, delimiter=",", dtype=float, ndmin=2)
-    except StudyError:
-        raise
-    except Exception as exc:  # numpy / loader errors: bad content
-        raise StudyError(f"--weights {path}: cannot read it ({exc})") from exc
-    raise StudyError(f"--weights {path}: unknown file type {path.suffix!r} (use .npy or .csv)")
+        from remnant.weights import load_weights as sim_load
+    except ImportError:  # pragma: no cover - the package ships remnant.weights
+        sim_load = None
+    if sim_load is not None:
+        try:
+            return np.asarray(sim_load(path, n=n), dtype=float)
+        except ValueError as exc:  # WeightsError: missing, unreadable or failing a check
+            raise StudyError(f"--weights: {exc}") from None
+    try:
+        if path.suffix.lower() == ".npy":
+            W = np.asarray(np.load(path, allow_pickle=False), dtype=float)
+        else:
+            W = np.loadtxt(path, delimiter=",", dtype=float, ndmin=2)
+    except (ValueError, OSError) as exc:
+        raise StudyError(f"--weights {path}: cannot read a weight matrix ({exc})") from None
+    if W.ndim != 2 or W.shape[0] != W.shape[1]:
+        raise StudyError(f"--weights {path}: expected a square (n, n) matrix, got shape {W.shape}")
+    if W.shape[0] != n:
+        raise StudyError(f"--weights {path}: expected shape ({n}, {n}) (--n), got {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise StudyError(f"--weights {path}: the matrix has NaN or infinite entries")
+    if np.any(W < 0):
+        raise StudyError(f"--weights {path}: negative weights (the remnant curve must be monotone)")
+    if np.any(np.triu(W, 1) != 0):
+        raise StudyError(f"--weights {path}: entries above the diagonal (beta > alpha) must be 0")
+    return W
 
 
 def build_plant(cfg: StudyConfig):
