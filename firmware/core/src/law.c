@@ -116,7 +116,8 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
     }
     const int32_t side_lo = s->reset_sign < 0 ? 0 : -a_max;
     const int32_t side_hi = s->reset_sign < 0 ? a_max : 0;
-    if (s->law == RM_LAW_SAFE_SECANT) {
+    if (s->law == RM_LAW_SAFE_SECANT && rm_abs32_sat(e) > p->noise_floor) {
+        /* a measurement within the noise floor of the target does not move the bracket */
         if (e < 0 && s->a >= s->lo) {
             s->lo = s->a;
             s->flags |= FL_HAVE_LO;

@@ -300,3 +300,128 @@ int ts_bench_run(ts_bench_t *b, uint32_t max_us)
         if (b->now - start > max_us) return 1;
     }
 }
+
+#include <stdlib.h>
+
+static int cmp_int(const void *a, const void *b) { return *(const int *)a - *(const int *)b; }
+
+void ts_gauss_targets(double *out, int n, double mean, double sd, uint64_t seed)
+{
+    uint64_t s = seed;
+    for (int i = 0; i < n; i += 2) {
+        double u[2];
+        for (int k = 0; k < 2; k++) { /* splitmix64 */
+            uint64_t z = (s += 0x9E3779B97F4A7C15ULL);
+            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+            z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+            z ^= z >> 31;
+            u[k] = ((double)(z >> 11) + 0.5) / 9007199254740992.0;
+        }
+        const double rr = sqrt(-2 * log(u[0])), th = 6.283185307179586 * u[1];
+        out[i] = mean + sd * rr * cos(th);
+        if (i + 1 < n) out[i + 1] = mean + sd * rr * sin(th);
+    }
+}
+
+static rs_plant *make_plant(const ts_campaign_t *c)
+{
+    return c->weights ? rs_plant_new_gaussian(c->n, c->a_max, 100.0, 80.0, 150.0, 0)
+                      : rs_plant_new_uniform(c->n, c->a_max, 0);
+}
+
+int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
+{
+    static _Alignas(8) uint8_t blob[RM_TABLE_BLOB_BYTES];
+    static ts_cells_t cells;
+    static rm_core_t core;
+    static rm_table_t table;
+    memset(r, 0, sizeof(*r));
+    rs_plant *p0 = make_plant(c);
+    if (p0 == NULL) return -1;
+    ts_cells_from_plant(&cells, p0);
+    rs_plant_free(p0);
+    ts_write_blob(&cells, 0, 0, blob);
+    if (rm_table_from_blob(blob, sizeof(blob), &table) != 0) return -2;
+    rs_plant *plants[64];
+    const int batch = c->batch < 1 ? 1 : (c->batch > 64 ? 64 : c->batch);
+    for (int k = 0; k < batch; k++) {
+        plants[k] = make_plant(c);
+        rs_plant_set_gain(plants[k], c->plant_gain);
+    }
+    for (int t0 = 0; t0 < c->n_targets; t0 += batch) {
+        const int nb = (c->n_targets - t0) < batch ? (c->n_targets - t0) : batch;
+        rm_core_config_t cfg;
+        rm_core_config_default(&cfg);
+        cfg.table = &table;
+        cfg.channels = (uint16_t)nb;
+        cfg.n_amp = (uint16_t)(c->n_amp < 1 ? 1 : (c->n_amp > nb ? nb : c->n_amp));
+        cfg.slew = 200;
+        cfg.timeout_us = 100000;
+        if (rm_core_init(&core, &cfg) != 0) return -3;
+        for (int k = 0; k < nb; k++) {
+            core.ch[k].lp = c->lp;
+            rs_plant_set_noise(plants[k], c->sigma, c->seed * 1000003ULL + (uint64_t)(t0 + k));
+            rs_plant_set_negative_saturation(plants[k]);
+        }
+        rm_command_t cmd = {RM_OP_SELECT_LAW, 0, 0, 0, c->law, 0, 0};
+        if (rm_core_command(&core, &cmd) != 0) return -4;
+        rm_target_t tg[64];
+        for (int k = 0; k < nb; k++) {
+            tg[k].channel = (uint16_t)k;
+            tg[k].target = ts_qy(c->targets[t0 + k]);
+        }
+        if (rm_core_set_targets(&core, tg, (size_t)nb) != 0) return -5;
+        cmd.opcode = RM_OP_START;
+        if (rm_core_command(&core, &cmd) != 0) return -6;
+        ts_bench_t b;
+        memset(&b, 0, sizeof(b));
+        b.core = &core;
+        b.plants = plants;
+        b.dt = 250;
+        b.meas_delay = 300;
+        if (ts_bench_run(&b, 60000000U) < 0) return -7;
+        r->segments += b.segments;
+        if (b.max_abs_v > r->max_abs_v) r->max_abs_v = b.max_abs_v;
+        for (int k = 0; k < nb; k++) {
+            const rm_channel_t *ch = &core.ch[k];
+            const int i = t0 + k;
+            r->stop[i] = ch->stop_reason;
+            r->updates[i] = -1;
+            switch (ch->stop_reason) {
+            case RM_STOP_CONVERGED: r->converged++; r->updates[i] = ch->ls.k - 1; break;
+            case RM_STOP_ITERATION_CAP: r->cap++; break;
+            case RM_STOP_UNREACHABLE: r->unreachable++; break;
+            case RM_STOP_FAULT: r->fault++; break;
+            default: r->other++; break;
+            }
+        }
+    }
+    const double tol = ts_y(c->lp.tol);
+    for (int i = 0; i < c->n_targets; i++) {
+        if (r->updates[i] >= 0) continue;
+        double best = 1e9;
+        for (double A = -c->a_max; A <= c->a_max + 1e-9; A += 0.05) {
+            const double y = rs_plant_remnant(plants[0], A, A >= 0 ? -1 : 1);
+            const double d = fabs(y - c->targets[i]);
+            if (d < best) best = d;
+        }
+        if (best > tol) r->truly_unreachable++;
+    }
+    for (int k = 0; k < batch; k++) rs_plant_free(plants[k]);
+    int us[1024], nu = 0;
+    double sum = 0;
+    for (int i = 0; i < c->n_targets; i++) {
+        if (r->updates[i] >= 0) { us[nu++] = r->updates[i]; sum += r->updates[i]; }
+    }
+    if (nu > 0) {
+        qsort(us, (size_t)nu, sizeof(int), cmp_int);
+        r->median = (nu % 2) ? us[nu / 2] : 0.5 * (us[nu / 2 - 1] + us[nu / 2]);
+        r->mean = sum / nu;
+        r->min = us[0];
+        r->max = us[nu - 1];
+    } else {
+        r->median = r->mean = -1;
+        r->min = r->max = -1;
+    }
+    return 0;
+}

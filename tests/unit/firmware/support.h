@@ -75,3 +75,36 @@ int ts_bench_step(ts_bench_t *b);
 int ts_bench_run(ts_bench_t *b, uint32_t max_us);
 
 #endif
+
+/* A campaign: n_targets targets, each on its own channel (batches of `batch` channels run in
+ * parallel through one core, n_amp amplifiers), every channel with its own sim plant. The
+ * core's model is the plant's weights resampled to the firmware grid (before gain/noise). */
+typedef struct ts_campaign {
+    int weights;        /* 0 uniform, 1 gaussian (mu 100, s_w 80, s_c 150) */
+    int n;              /* plant relays per axis */
+    double a_max;
+    double plant_gain;  /* plant output gain (model mismatch) */
+    double sigma;       /* sensor noise */
+    uint64_t seed;
+    uint8_t law;
+    rm_law_params_t lp; /* law parameters */
+    const double *targets;
+    int n_targets;
+    int batch, n_amp;
+} ts_campaign_t;
+
+typedef struct ts_result {
+    int converged, cap, unreachable, fault, other;
+    int truly_unreachable; /* failed targets whose nearest reachable level (scan of the plant's
+                              remnant curve, both reset signs, 0.05 V steps) is farther than tol */
+    int updates[1024];  /* per target: pulses after the first until converged (-1: failed) */
+    uint8_t stop[1024];
+    double median, mean;
+    int max, min;
+    long segments;
+    int32_t max_abs_v;
+} ts_result_t;
+
+int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r);
+/* Targets y_d ~ N(mean, sd) from a seeded generator. */
+void ts_gauss_targets(double *out, int n, double mean, double sd, uint64_t seed);
