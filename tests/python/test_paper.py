@@ -24,7 +24,7 @@ def test_paper_small_run(tmp_path, capsys):
     rc = main(["paper", "--samples", "5", "--n", "200", "--out", str(out), "--no-progress"])
     assert rc == 0
     text = capsys.readouterr().out
-    for label in ("baseline 0.1·λmax", "secant (paper)", "Newton", "safeguarded secant", "median it", "failures"):
+    for label in ("baseline 0.1·λmax", "secant (paper)", "Newton", "safeguarded secant", "med it", "failures"):
         assert label in text
     assert "iterations = number of pulses applied and measured" in text
     _png(out / "histogram.png")

@@ -296,17 +296,22 @@ def summary(res: StudyResult) -> dict[str, dict]:
                 name = sr if fl == "NONE" else f"{sr}:{fl}"
                 reasons[name] = reasons.get(name, 0) + 1
         fe = np.abs(res.final_error[k])
+        fte = np.abs(res.final_true_error[k])
+        reachable = res.distance_to_reachable <= res.config.tol
         out[k] = {
             "label": spec.label,
             "converged": int(conv.sum()),
             "failures": int((~conv).sum()),
             "failure_reasons": reasons,
+            "failures_on_reachable_targets": int((~conv & reachable).sum()),
             "iterations_median": float(np.median(its)) if its.size else None,
             "iterations_mean": float(its.mean()) if its.size else None,
             "iterations_max": int(its.max()) if its.size else None,
             "iterations_min": int(its.min()) if its.size else None,
             "final_abs_error_median": float(np.nanmedian(fe)),
             "final_abs_error_max": float(np.nanmax(fe)),
+            "final_true_abs_error_median": float(np.nanmedian(fte)),
+            "final_true_abs_error_max": float(np.nanmax(fte)),
             "max_abs_amplitude": float(np.max(res.max_abs_amplitude[k])),
         }
     return out

@@ -44,7 +44,9 @@ def histogram(res: StudyResult, path: Path) -> Path:
     fig.suptitle(
         f"Iterations per law, {cfg.samples} targets y_d ~ N({cfg.target_mean:g}, {cfg.target_std:g}), "
         f"tol {cfg.tol:g}, n = {cfg.n} ({cfg.n * (cfg.n + 1) // 2} relays), {res.weights_info.get('kind')} weights, "
-        f"noise σ = {cfg.noise:g}",
+        f"noise σ = {cfg.noise:g}"
+        + (f"\n{far} of {cfg.samples} targets lie farther than tol from every reachable level (no law can converge on them)"
+           if (far := int((res.distance_to_reachable > cfg.tol).sum())) else ""),
         fontsize=10,
     )
     fig.tight_layout()
@@ -57,7 +59,8 @@ def transient(res: StudyResult, path: Path) -> Path:
     """Sample 1: remnant y_k and |e_k| (log) against the measurement number k, every law."""
     cfg = res.config
     y_d = float(res.targets[0])
-    fig, (ax_y, ax_e) = plt.subplots(2, 1, figsize=(8.5, 7.5), sharex=True)
+    fig, (ax_a, ax_y, ax_e) = plt.subplots(3, 1, figsize=(8.5, 10.0), sharex=True,
+                                           gridspec_kw={"height_ratios": [0.8, 1, 1]})
     kmax = 1
     for spec, color, marker in zip(res.laws, COLORS, MARKERS):
         h = res.sample1.get(spec.key)
@@ -67,14 +70,22 @@ def transient(res: StudyResult, path: Path) -> Path:
         e = np.abs(np.asarray(h["e"]))
         k = np.arange(1, len(y) + 1)
         kmax = max(kmax, len(y))
+        ax_a.plot(k, np.asarray(h["A"]), marker=marker, color=color, label=spec.label, markersize=4, linewidth=1.2)
         ax_y.plot(k, y, marker=marker, color=color, label=spec.label, markersize=4, linewidth=1.2)
         # |e| = 0 (exact hit) would vanish on a log axis: draw it at the floor
         floor = 1e-7
         ax_e.semilogy(k, np.maximum(e, floor), marker=marker, color=color, label=spec.label, markersize=4,
                       linewidth=1.2)
+    ax_a.set_ylabel("amplitude A_k (V)")
+    ax_a.set_title(f"Transient of sample 1 (y_d = {y_d:.4f}, tol {cfg.tol:g}, noise σ = {cfg.noise:g}, "
+                   f"A_max = {cfg.a_max:g} V)")
+    ax_a.grid(alpha=0.3)
+    lo, hi = ax_a.get_ylim()
+    if hi > cfg.a_max * 0.9 or lo < -cfg.a_max * 0.9:
+        for a in (-cfg.a_max, cfg.a_max):
+            ax_a.axhline(a, color="red", linestyle=":", linewidth=1)
     ax_y.axhline(y_d, color="black", linestyle="--", linewidth=1, label=f"target y_d = {y_d:.4f}")
     ax_y.set_ylabel("remnant y_k (normalized)")
-    ax_y.set_title(f"Transient of sample 1 (y_d = {y_d:.4f}, tol {cfg.tol:g}, noise σ = {cfg.noise:g})")
     ax_y.grid(alpha=0.3)
     ax_y.legend(fontsize=8, loc="lower right")
     ax_e.axhline(cfg.tol, color="black", linestyle=":", linewidth=1, label=f"tol = {cfg.tol:g}")

@@ -23,14 +23,18 @@ def table(res: StudyResult) -> Table:
             f"{res.weights_info.get('kind')} weights, tol {cfg.tol:g}, cap {cfg.max_iter}, noise σ {cfg.noise:g}"
         )
     )
-    t.add_column("law")
+    t.add_column("law", no_wrap=True)
     t.add_column("λ (V)", justify="right")
-    t.add_column("median it", justify="right")
+    t.add_column("med it", justify="right")
     t.add_column("mean it", justify="right")
     t.add_column("max it", justify="right")
-    t.add_column("failures", justify="right")
-    t.add_column("median |e| final", justify="right")
+    t.add_column("failures (why)", justify="right")
+    t.add_column("fails, reachable y_d", justify="right")
+    t.add_column("med |e| final", justify="right")
     t.add_column("max |e| final", justify="right")
+    noisy = cfg.noise > 0
+    if noisy:
+        t.add_column("max |e| true", justify="right")
     t.add_column("max |A| (V)", justify="right")
     s = summary(res)
     for spec in res.laws:
@@ -38,17 +42,21 @@ def table(res: StudyResult) -> Table:
         fails = str(row["failures"])
         if row["failure_reasons"]:
             fails += " (" + ", ".join(f"{k} {v}" for k, v in sorted(row["failure_reasons"].items())) + ")"
-        t.add_row(
+        cells = [
             spec.label,
             f"{spec.lam:.1f}" if spec.kind == "BASELINE" else "",
             _fmt(row["iterations_median"]),
             _fmt(row["iterations_mean"], "{:.2f}"),
             _fmt(row["iterations_max"]),
             fails,
+            str(row["failures_on_reachable_targets"]),
             f"{row['final_abs_error_median']:.2e}",
             f"{row['final_abs_error_max']:.2e}",
-            f"{row['max_abs_amplitude']:.1f}",
-        )
+        ]
+        if noisy:
+            cells.append(f"{row['final_true_abs_error_max']:.2e}")
+        cells.append(f"{row['max_abs_amplitude']:.1f}")
+        t.add_row(*cells)
     return t
 
 
@@ -56,6 +64,12 @@ def print_report(res: StudyResult, console: Console) -> None:
     cfg = res.config
     console.print(table(res))
     console.print(f"[bold]Iterations:[/bold] {ITERATION_DEFINITION}")
+    console.print(
+        "Columns: 'fails, reachable y_d' counts failures on targets within tol of a reachable level; "
+        "'|e| final' is the last measured error |y_k - y_d| (with noise: as the sensor read it"
+        + ("; 'true' is the plant's noise-free remnant error" if cfg.noise > 0 else "")
+        + "); 'max |A|' is the largest amplitude any run commanded."
+    )
     console.print(
         f"Gains: λmax = 2 / max ρ' = {res.lambda_max:.1f} V (max ρ' = {res.max_slope:.4g} /V); baseline gains "
         f"{', '.join(f'{s.fraction:g}' for s in res.laws if s.kind == 'BASELINE')} × λmax "
