@@ -7,14 +7,19 @@ Starts the node, then plays host and plant with python-can + cantools (protocol/
 heartbeat period, CommandAck for good and malformed commands, QUERY -> ChannelStatus, targets,
 START with a toy plant answering measure=1 segments (remnant = a monotone curve of the pulse
 amplitude) until channels converge, SIGTERM -> every channel's last segment is 0 V and exit 0.
+Then a transmit stress run: 256 channels, every write() of the node refused now and then with
+ENOBUFS or EAGAIN (an LD_PRELOAD shim built here with gcc): the DriveSegments sequence numbers
+seen on the bus must have no gap and every segment the node counted must arrive.
 Prints one line per check; exit status 0 when all pass. (The end-to-end tests with the real
 plant simulator live in tests/e2e/.)"""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -84,8 +89,67 @@ def main():
         if node.poll() is None:
             node.kill()
         bus.shutdown()
+    stress(exe)
     print(f"{len(failures)} failure(s)")
     return 1 if failures else 0
+
+
+SHIM = r"""
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <errno.h>
+#include <unistd.h>
+static unsigned long calls;
+ssize_t write(int fd, const void *buf, size_t n)
+{
+    static ssize_t (*real)(int, const void *, size_t);
+    if (!real) real = (ssize_t (*)(int, const void *, size_t))dlsym(RTLD_NEXT, "write");
+    if (n == 72 || n == 16) { /* CAN (FD) frames */
+        calls++;
+        if (calls % 3 == 0) { errno = ENOBUFS; return -1; }
+        if (calls % 7 == 0) { errno = EAGAIN; return -1; }
+    }
+    return real(fd, buf, n);
+}
+"""
+
+
+def stress(exe):
+    with tempfile.TemporaryDirectory() as tmp:
+        src, so = Path(tmp) / "shim.c", Path(tmp) / "shim.so"
+        src.write_text(SHIM)
+        subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-o", str(so), str(src), "-ldl"],
+                       check=True)
+        bus = can.Bus(interface="socketcan", channel="vcan0", fd=True)
+        node = subprocess.Popen([exe, "--bus", "vcan0", "--node", "0", "--channels", "256",
+                                 "--amplifiers", "256", "--verbose"],
+                                env=dict(os.environ, LD_PRELOAD=str(so)),
+                                stderr=subprocess.PIPE, text=True)
+        try:
+            collect(bus, 0.5)
+            send(bus, "NodeCommand", node=0, Opcode=6, Seq=1, ParamId=32, Value=65535)  # fast
+            send(bus, "NodeCommand", node=0, Opcode=7, Seq=2, Value=int(0.2 * 2 ** 20))
+            send(bus, "NodeCommand", node=0, Opcode=1, Seq=3)
+            seqs, segs = [], 0
+            f = collect(bus, 1.5)
+            node.send_signal(signal.SIGTERM)
+            f += collect(bus, 2.0)
+            for _, n, nd, d, _ in f:
+                if n == "DriveSegments" and nd == 0:
+                    seqs.append(d["Seq"])
+                    segs += d["Count"]
+            _, err = node.communicate(timeout=5)
+        finally:
+            if node.poll() is None:
+                node.kill()
+            bus.shutdown()
+        m = re.search(r"segments (\d+)\) retries (\d+)", err)
+        sent, retries = (int(m.group(1)), int(m.group(2))) if m else (-1, -1)
+        gaps = sum(1 for a, b in zip(seqs, seqs[1:]) if (a + 1) & 255 != b)
+        check(node.returncode == 0 and retries > 0,
+              f"stress: exit {node.returncode}, {retries} sends refused and retried")
+        check(gaps == 0 and segs == sent and sent >= 1024,
+              f"stress: {len(seqs)} drive frames, {segs}/{sent} segments arrived, {gaps} seq gaps")
 
 
 def run(bus, node):
