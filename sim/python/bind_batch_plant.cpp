@@ -20,13 +20,19 @@ std::vector<int32_t> channel_indices(const IndexArray &channels) {
     return out;
 }
 
-// One (n, n) matrix or a list of them -> shared Everett tables.
+// One (n, n) matrix, a list / tuple of them or an (m, n, n) array -> shared Everett tables.
 std::vector<EverettPtr> tables_from(nb::handle weights) {
+    auto table = [](nb::handle w) {
+        WeightMatrix W;
+        if (!nb::try_cast(w, W)) throw std::invalid_argument("weights must be (n, n) float arrays");
+        return make_everett(W);
+    };
     std::vector<EverettPtr> tables;
-    if (nb::isinstance<nb::list>(weights) || nb::isinstance<nb::tuple>(weights)) {
-        for (nb::handle w : weights) tables.push_back(make_everett(nb::cast<WeightMatrix>(w)));
+    const bool stacked = nb::hasattr(weights, "ndim") && nb::cast<int>(weights.attr("ndim")) == 3;
+    if (stacked || nb::isinstance<nb::list>(weights) || nb::isinstance<nb::tuple>(weights)) {
+        for (nb::handle w : weights) tables.push_back(table(w));
     } else {
-        tables.push_back(make_everett(nb::cast<WeightMatrix>(weights)));
+        tables.push_back(table(weights));
     }
     return tables;
 }

@@ -145,3 +145,7 @@ def test_bad_inputs_raise_value_error_and_change_nothing():
         _sim.BatchPlant(channels=4, weights=[W, _sim.weights_uniform(6)], a_max=1.0)
     with pytest.raises(ValueError, match="channels"):
         _sim.BatchPlant(channels=0, weights=W, a_max=1.0)
+    with pytest.raises(ValueError, match="float arrays"):
+        _sim.BatchPlant(channels=4, weights=[W, "not weights"], a_max=1.0)
+    stacked = _sim.BatchPlant(channels=2, weights=np.stack([W, 2 * W]), table_index=[0, 1], a_max=1.0)
+    np.testing.assert_allclose(stacked.outputs(), [-1.0, -2.0])

@@ -26,11 +26,9 @@ def assert_same(fast, brute):
     assert fast.output == pytest.approx(brute.output, rel=1e-12, abs=1e-12)
 
 
-@pytest.mark.parametrize("thresholds", ["centres", "nodes"])
-@pytest.mark.parametrize("n", [1, 2, 3, 8, 17, 40])
+@pytest.mark.parametrize("n, thresholds", [(n, t) for n in (1, 2, 3, 8, 17, 40) for t in ("centres", "nodes")
+                                            if not (t == "nodes" and n < 2)])  # nodes need n >= 2
 def test_fast_equals_brute_on_random_sequences(n, thresholds):
-    if thresholds == "nodes" and n < 2:
-        pytest.skip("nodes need n >= 2")
     rng = np.random.default_rng(1000 * n + len(thresholds))
     W = random_weights(n, rng)
     fast = _sim.FastPreisach(W, A_MAX, thresholds)
