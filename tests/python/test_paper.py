@@ -122,3 +122,14 @@ def test_paper_bad_weight_files(tmp_path, capsys):
         assert rc == 2, path
         err = capsys.readouterr().err
         assert message in err, (path, err)
+
+
+def test_paper_progress_bar_and_bad_out(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["paper", "--samples", "2", "--n", "50", "--out", str(out)]) == 0  # with the progress bar
+    assert (out / "paper.json").exists()
+    capsys.readouterr()
+    afile = tmp_path / "file"
+    afile.write_text("x")
+    assert main(["paper", "--samples", "2", "--n", "50", "--out", str(afile), "--no-progress"]) == 2
+    assert "--out" in capsys.readouterr().err

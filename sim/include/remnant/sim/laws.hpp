@@ -30,6 +30,20 @@
 // too (-a0, -a1). A target above rho(a_max, -1) (or below rho(-a_max, +1)) is out of range:
 // the safeguarded secant then reports UNREACHABLE, the paper laws run into the cap or a fault.
 // rho(A, s) is non-decreasing in A on both sides, so every law uses the same signs.
+// Note: on a Preisach operator whose thresholds lie inside (-a_max, a_max) (cell centres) the
+// full resets wipe the memory, so rho(-a_max, +1) = rho(0, -1) and rho(a_max, -1) = rho(0, +1):
+// both sides span the same range and a target below rho(0, -1) is UNREACHABLE on either side;
+// the mirrored side matters for models whose two sides differ (e.g. a measured or drifted curve).
+//
+// SAFE_SECANT in one paragraph (details at Law::update_safe in laws.cpp): A_1 = rho^-1(y_d)
+// clamped to the side's domain; bracket (lo, hi) = the domain, narrowed by every measurement
+// whose |e| > noise_floor (below target: lo = A_k, above: hi = A_k); next A = the secant step if
+// its slope is positive, its denominator above noise_floor and it lands strictly inside the
+// bracket, else the model-slope step A_k - e_k / rho'(A_k) if inside, else halfway from A_k to
+// the bracket end the error points to; every 4th bracket update without halving forces
+// (lo + hi) / 2. |e| <= tol: HOLD (no pulses, Action::MEASURE); while holding, |e| > reengage
+// restarts from the held amplitude with a fresh bracket. hi - lo <= a_resolution with |e| > tol:
+// UNREACHABLE.
 //
 // Convergence test (all laws): |e_k| <= tol. Iterations are counted as MEASUREMENTS: the
 // number of pulses applied and measured, up to and including the first with |e| <= tol
