@@ -133,3 +133,14 @@ def test_paper_progress_bar_and_bad_out(tmp_path, capsys):
     afile.write_text("x")
     assert main(["paper", "--samples", "2", "--n", "50", "--out", str(afile), "--no-progress"]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_paper_model_mismatch(tmp_path):
+    out = tmp_path / "m"
+    assert main(["paper", "--samples", "4", "--n", "200", "--weights", "gaussian", "--model", "uniform",
+                 "--out", str(out), "--no-progress"]) == 0
+    data = json.loads((out / "paper.json").read_text())
+    assert data["weights"]["kind"] == "gaussian" and data["model"]["kind"] == "uniform"
+    # the gains come from the model: uniform n = 200 has lambda_max = 2 / (2 * 100 / 20100 / 4)
+    assert data["plant"]["lambda_max_V"] == pytest.approx(2 / (2 * 100 / 20100 / 4.0))
+    assert main(["paper", "--model", "nope.npy", "--out", str(out), "--no-progress"]) == 2

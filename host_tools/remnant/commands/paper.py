@@ -12,6 +12,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", default="uniform", metavar="uniform|gaussian|PATH",
                    help="plant weights: uniform (the paper, 1/N), gaussian, or an n x n .npy/.csv file "
                         "(default: uniform)")
+    p.add_argument("--model", default="plant", metavar="plant|uniform|gaussian|PATH",
+                   help="the laws' model (rho', rho^-1, lambda_max): the plant itself (default) or other "
+                        "weights, to study model mismatch")
     p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
                    help="Gaussian sensor noise sigma, normalized units (default: 0)")
     p.add_argument("--seed", type=int, default=1, help="seed of the targets, the initial interface and the noise (default: 1)")
@@ -33,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from remnant.study.montecarlo import StudyConfig, StudyError, run_study
 
     cfg = StudyConfig(n=args.n, samples=args.samples, seed=args.seed, tol=args.tol, max_iter=args.max_iter,
-                      noise=args.noise, weights=args.weights)
+                      noise=args.noise, weights=args.weights, model=args.model)
     try:
         cfg.validate()
     except StudyError as exc:

@@ -4,7 +4,8 @@ Set-up (defaults = the paper): n = 1000 thresholds at cell centres on [-400, 400
 relays, weight 1/N each), a seeded random initial interface, A_max = 400 V, 100 targets
 y_d ~ N(0.1, 0.0878) from a fixed seed, tolerance 1e-3, at most 100 measurements per run.
 Every law runs on its own copy of the plant (``remnant._sim.run_on_operator``); the model the
-laws use (rho', rho^-1, side) is the plant itself (no mismatch). With ``noise > 0`` every law
+laws use (rho', rho^-1, the side and the baseline gains from lambda_max) is the plant itself
+(no mismatch) unless ``model`` names other weights. With ``noise > 0`` every law
 of a sample sees the same noise sequence (one seed per sample: common random numbers).
 """
 from __future__ import annotations
@@ -48,6 +49,7 @@ class StudyConfig:
     max_iter: int = 100
     noise: float = 0.0
     weights: str = "uniform"
+    model: str = "plant"  # the laws' model: "plant" (exact) or weights as for `weights`
     interface_depth: int = 20
     a0: float = 50.0
     a1: float = 100.0
@@ -90,6 +92,7 @@ class StudyResult:
     max_slope: float
     slope_range: tuple[float, float]
     weights_info: dict
+    model_info: dict
     post_reset_remnant: float = 0.0
     # per law key: arrays over samples
     iterations: dict[str, np.ndarray] = field(default_factory=dict)
@@ -161,12 +164,25 @@ def _load_weight_file(path: Path, n: int) -> np.ndarray:
 
 
 def build_plant(cfg: StudyConfig):
-    """The plant operator (also the laws' model) and a description of its weights."""
+    """The plant operator and a description of its weights."""
     sim = _sim()
     W, info = load_weights(cfg.weights, cfg.n, cfg.a_max)
     plant = sim.FastPreisach(W, cfg.a_max, thresholds="centres")
     plant.set_random_interface(cfg.seed, cfg.interface_depth)
     return plant, info
+
+
+def build_model(cfg: StudyConfig, plant):
+    """The laws' model: the plant itself, or an operator with the weights named by cfg.model."""
+    if cfg.model == "plant":
+        return plant, {"kind": "plant"}
+    sim = _sim()
+    try:
+        W, info = load_weights(cfg.model, cfg.n, cfg.a_max)
+    except StudyError as exc:
+        raise StudyError(str(exc).replace("--weights", "--model")) from None
+    model = sim.FastPreisach(W, cfg.a_max, thresholds="centres")
+    return model, info
 
 
 def law_specs(lam_max: float, fractions: tuple[float, ...] = DEFAULT_GAIN_FRACTIONS) -> list[LawSpec]:
@@ -218,19 +234,20 @@ def run_study(cfg: StudyConfig, progress: Callable[[int, int], None] | None = No
     sim = _sim()
     t0 = time.perf_counter()
     plant, winfo = build_plant(cfg)
+    model, minfo = build_model(cfg, plant)
 
     rng = np.random.default_rng(cfg.seed)
     targets = rng.normal(cfg.target_mean, cfg.target_std, size=cfg.samples)
 
-    post_reset = plant.remnant(0.0, -1)
+    post_reset = model.remnant(0.0, -1)  # the side is the model's decision (as in the laws)
     reset_sign = np.where(targets >= post_reset, -1, 1)
     levels = {s: np.asarray(plant.reachable_levels(s), dtype=float) for s in (-1, 1)}
     dist = np.array([np.min(np.abs(levels[int(s)] - y)) for y, s in zip(targets, reset_sign)])
 
-    lam_max = float(plant.lambda_max(-1))
+    lam_max = float(model.lambda_max(-1))
     grid_h = 2 * cfg.a_max / cfg.n
     centres = -cfg.a_max + (np.arange(cfg.n) + 0.5) * grid_h
-    slopes = np.array([plant.slope(a, -1) for a in centres[centres > 0]])
+    slopes = np.array([model.slope(a, -1) for a in centres[centres > 0]])
     specs = law_specs(lam_max, tuple(cfg.gain_fractions))
 
     res = StudyResult(
@@ -243,6 +260,7 @@ def run_study(cfg: StudyConfig, progress: Callable[[int, int], None] | None = No
         max_slope=float(slopes.max()),
         slope_range=(float(slopes.min()), float(slopes.max())),
         weights_info=winfo,
+        model_info=minfo,
         post_reset_remnant=float(post_reset),
     )
     total = cfg.samples * len(specs)
@@ -259,7 +277,7 @@ def run_study(cfg: StudyConfig, progress: Callable[[int, int], None] | None = No
     for i, y_d in enumerate(targets):
         noise_seed = (cfg.seed * 1_000_003 + i) & 0xFFFFFFFFFFFF
         for spec in specs:
-            r = sim.run_on_operator(configs[spec.key], plant, plant, float(y_d), cfg.noise, noise_seed)
+            r = sim.run_on_operator(configs[spec.key], plant, model, float(y_d), cfg.noise, noise_seed)
             k = spec.key
             res.iterations[k][i] = r.iterations
             res.converged[k][i] = r.converged
@@ -326,6 +344,7 @@ def to_json(res: StudyResult) -> dict:
     return {
         "config": {**asdict(cfg), "gain_fractions": list(cfg.gain_fractions), "relays": cfg.n * (cfg.n + 1) // 2},
         "weights": res.weights_info,
+        "model": res.model_info,
         "iteration_definition": ITERATION_DEFINITION,
         "plant": {
             "thresholds": "centres",

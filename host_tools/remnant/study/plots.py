@@ -44,7 +44,7 @@ def histogram(res: StudyResult, path: Path) -> Path:
     fig.suptitle(
         f"Iterations per law, {cfg.samples} targets y_d ~ N({cfg.target_mean:g}, {cfg.target_std:g}), "
         f"tol {cfg.tol:g}, n = {cfg.n} ({cfg.n * (cfg.n + 1) // 2} relays), {res.weights_info.get('kind')} weights, "
-        f"noise σ = {cfg.noise:g}"
+        f"model {res.model_info.get('kind')}, noise σ = {cfg.noise:g}"
         + (f"\n{far} of {cfg.samples} targets lie farther than tol from every reachable level (no law can converge on them)"
            if (far := int((res.distance_to_reachable > cfg.tol).sum())) else ""),
         fontsize=10,
@@ -78,7 +78,7 @@ def transient(res: StudyResult, path: Path) -> Path:
                       linewidth=1.2)
     ax_a.set_ylabel("amplitude A_k (V)")
     ax_a.set_title(f"Transient of sample 1 (y_d = {y_d:.4f}, tol {cfg.tol:g}, noise σ = {cfg.noise:g}, "
-                   f"A_max = {cfg.a_max:g} V)")
+                   f"A_max = {cfg.a_max:g} V, model {res.model_info.get('kind')})")
     ax_a.grid(alpha=0.3)
     lo, hi = ax_a.get_ylim()
     if hi > cfg.a_max * 0.9 or lo < -cfg.a_max * 0.9:

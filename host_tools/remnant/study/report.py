@@ -20,7 +20,8 @@ def table(res: StudyResult) -> Table:
     t = Table(
         title=(
             f"remnant paper: {cfg.samples} targets, n = {cfg.n} ({cfg.n * (cfg.n + 1) // 2} relays), "
-            f"{res.weights_info.get('kind')} weights, tol {cfg.tol:g}, cap {cfg.max_iter}, noise σ {cfg.noise:g}"
+            f"{res.weights_info.get('kind')} weights, model {res.model_info.get('kind')}, tol {cfg.tol:g}, "
+            f"cap {cfg.max_iter}, noise σ {cfg.noise:g}"
         )
     )
     t.add_column("law", no_wrap=True)
