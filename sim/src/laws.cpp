@@ -112,6 +112,8 @@ Decision Law::update(double y) {
         return d;
     }
     if (state_ == LawState::IDLE || state_ == LawState::FAULT) return decide(Action::NONE, StepKind::NONE, nan);
+    // the paper laws have no hold monitoring: once converged they ignore further readings
+    if (state_ == LawState::HOLD && cfg_.kind != LawKind::SAFE_SECANT) return decide(Action::NONE, StepKind::HOLD, nan);
     if (!finite(y)) return stop(StopReason::FAULT, Fault::BAD_MEASUREMENT, nan);
     const double e = y - y_d_;
     ++n_meas_;

@@ -95,6 +95,31 @@ def test_stepper_matches_run(plant):
     assert np.all(np.isnan(r2.y_true))
 
 
+def test_after_convergence(plant):
+    # the paper laws stop (no hold monitoring); the safeguarded secant holds and re-engages
+    law = s.Law(cfg("NEWTON"), plant)
+    d = law.start(0.1)
+    while d.action == s.Action.PULSE:
+        d = law.update(plant.remnant(d.amplitude, -1))
+    assert d.stop_reason == s.StopReason.CONVERGED and d.action == s.Action.NONE
+    n = law.measurements
+    d = law.update(0.3)
+    assert d.action == s.Action.NONE and law.measurements == n and law.stop_reason == s.StopReason.CONVERGED
+    law = s.Law(cfg("SAFE_SECANT", tol=1e-3, reengage=3e-3), plant)
+    d = law.start(0.1)
+    a_hold = d.amplitude
+    while d.action == s.Action.PULSE:
+        a_hold = d.amplitude
+        d = law.update(plant.remnant(a_hold, -1))
+    assert d.state == s.LawState.HOLD and d.action == s.Action.MEASURE
+    d = law.update(0.1 + 2.5e-3)  # inside the re-engage band: keep holding
+    assert d.state == s.LawState.HOLD and d.action == s.Action.MEASURE and d.amplitude == a_hold
+    d = law.update(0.1 + 4e-3)  # outside: re-engage with a step down
+    assert d.state == s.LawState.ACTIVE and d.action == s.Action.PULSE and d.amplitude < a_hold
+    assert d.stop_reason == s.StopReason.NONE
+    assert law.bracket == (0.0, a_hold)  # fresh bracket, narrowed by this reading
+
+
 def _reengaged(pulsed: np.ndarray) -> bool:
     return bool(np.any((pulsed[1:] == 1) & (pulsed[:-1] == 0)))
 
