@@ -4,6 +4,7 @@
 #define FL_PREV 0x01U   /* (a_prev, y_prev) valid */
 #define FL_HAVE_LO 0x02U /* lo is a measured point (below target) */
 #define FL_HAVE_HI 0x04U /* hi is a measured point (above target) */
+#define FL_FLIPPED 0x08U /* SAFE_SECANT already switched to the other reset sign once */
 
 void rm_law_params_default(rm_law_params_t *p)
 {
@@ -158,7 +159,26 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
         const int32_t lo_ok = s->lo + ((s->flags & FL_HAVE_LO) ? 1 : 0);
         const int32_t hi_ok = s->hi - ((s->flags & FL_HAVE_HI) ? 1 : 0);
         if (lo_ok > hi_ok) {
-            out->stop_reason = RM_STOP_UNREACHABLE;
+            /* Collapsed: no amplitude on this side meets the target within tol (between two
+             * levels of a staircase plant, beyond the range, or on the wrong side because the
+             * model's post-reset remnant misjudged it). The levels of the other reset sign differ,
+             * so try that side once before reporting UNREACHABLE. */
+            if ((s->flags & FL_FLIPPED) != 0U) {
+                out->stop_reason = RM_STOP_UNREACHABLE;
+                return 0;
+            }
+            s->reset_sign = (int8_t)-s->reset_sign;
+            s->lo = s->reset_sign < 0 ? 0 : -a_max;
+            s->hi = s->reset_sign < 0 ? a_max : 0;
+            s->flags = FL_FLIPPED;
+            int32_t a = 0;
+            if (rm_model_rho_inv(m, s->target, s->reset_sign, &a) < 0) {
+                out->stop_reason = RM_STOP_FAULT;
+                return 0;
+            }
+            s->a = clamp_side(s, a_max, a);
+            s->k++;
+            out->a_next = s->a;
             return 0;
         }
         int ok = 0;

@@ -329,6 +329,19 @@ static rs_plant *make_plant(const ts_campaign_t *c)
                       : rs_plant_new_uniform(c->n, c->a_max, 0);
 }
 
+double ts_model_max_slope(const rm_table_t *t)
+{
+    rm_model_t m;
+    double mx = 0;
+    rm_model_init(&m, t, RM_GAIN_ONE, 0);
+    for (int32_t a = 0; a < t->a_max; a += RM_VOLT_ONE / 4) {
+        int32_t s;
+        rm_model_drho(&m, a, -1, &s);
+        if ((double)s / (1 << RM_SLOPE_FRAC_BITS) > mx) mx = (double)s / (1 << RM_SLOPE_FRAC_BITS);
+    }
+    return mx;
+}
+
 int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
 {
     static _Alignas(8) uint8_t blob[RM_TABLE_BLOB_BYTES];
@@ -358,8 +371,10 @@ int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
         cfg.slew = 200;
         cfg.timeout_us = 100000;
         if (rm_core_init(&core, &cfg) != 0) return -3;
+        rm_law_params_t lp = c->lp;
+        if (c->lambda_frac > 0) lp.lambda = (int32_t)(c->lambda_frac * 2.0 / ts_model_max_slope(&table) * RM_GAIN_ONE + 0.5);
         for (int k = 0; k < nb; k++) {
-            core.ch[k].lp = c->lp;
+            core.ch[k].lp = lp;
             rs_plant_set_noise(plants[k], c->sigma, c->seed * 1000003ULL + (uint64_t)(t0 + k));
             rs_plant_set_negative_saturation(plants[k]);
         }
@@ -399,13 +414,15 @@ int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
     const double tol = ts_y(c->lp.tol);
     for (int i = 0; i < c->n_targets; i++) {
         if (r->updates[i] >= 0) continue;
-        double best = 1e9;
+        double best = 1e9, best_neg = 1e9;
         for (double A = -c->a_max; A <= c->a_max + 1e-9; A += 0.05) {
             const double y = rs_plant_remnant(plants[0], A, A >= 0 ? -1 : 1);
             const double d = fabs(y - c->targets[i]);
             if (d < best) best = d;
+            if (A >= 0 && d < best_neg) best_neg = d;
         }
         if (best > tol) r->truly_unreachable++;
+        if (best_neg > tol) r->side_unreachable++;
     }
     for (int k = 0; k < batch; k++) rs_plant_free(plants[k]);
     int us[1024], nu = 0;

@@ -88,6 +88,7 @@ typedef struct ts_campaign {
     uint64_t seed;
     uint8_t law;
     rm_law_params_t lp; /* law parameters */
+    double lambda_frac; /* > 0: BASELINE lambda = lambda_frac * 2 / max rho' of the model */
     const double *targets;
     int n_targets;
     int batch, n_amp;
@@ -97,6 +98,7 @@ typedef struct ts_result {
     int converged, cap, unreachable, fault, other;
     int truly_unreachable; /* failed targets whose nearest reachable level (scan of the plant's
                               remnant curve, both reset signs, 0.05 V steps) is farther than tol */
+    int side_unreachable;  /* failed targets with no level within tol on the reset -1 side */
     int updates[1024];  /* per target: pulses after the first until converged (-1: failed) */
     uint8_t stop[1024];
     double median, mean;
@@ -106,5 +108,7 @@ typedef struct ts_result {
 } ts_result_t;
 
 int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r);
+/* Largest model slope rho'(A) over the -1 side, per volt. */
+double ts_model_max_slope(const rm_table_t *t);
 /* Targets y_d ~ N(mean, sd) from a seeded generator. */
 void ts_gauss_targets(double *out, int n, double mean, double sd, uint64_t seed);

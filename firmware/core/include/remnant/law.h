@@ -21,7 +21,9 @@
  * All laws: amplitudes clamped to the reachable side (within +-A_max); a rounded step of 0
  * moves 1 LSB against the error.
  * Stop reasons (RM_STOP_*): CONVERGED once |e_k| <= tol; ITERATION_CAP after max_iter pulses;
- * UNREACHABLE when the bracket has collapsed to 1 LSB (SAFE_SECANT) or the amplitude is pinned
+ * UNREACHABLE when the bracket has collapsed to 1 LSB on both reset signs (SAFE_SECANT: after a
+ * collapse on the first side it switches the reset sign once, since a staircase plant's levels
+ * differ between the sides and the model may misjudge the side) or the amplitude is pinned
  * at the end of the side with the error pointing outwards twice (other laws); FAULT on a
  * numerical failure (division by zero in SECANT / NEWTON with a zero model slope).
  * Hold and re-engage: after CONVERGED the channel holds; a later measurement with
