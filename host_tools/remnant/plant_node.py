@@ -10,6 +10,10 @@ Segments of one frame are applied as simultaneous batches of distinct channels (
 rule); a channel that appears again starts the next batch, and measurements are taken at the end
 of the batch that holds their segment (after the segment, before the channel's next one).
 
+Timing: an answer is due once the measured segment has ramped (``|dV| / Slew`` after the
+DriveSegments frame ended on the bus), like a real amplifier and sensor (``--no-ramp-delay``
+answers at once).
+
 Pacing: a :class:`~remnant.can.pacing.BusClock` accounts every frame the plant sees and sends at
 its worst-case length (CAN FD, BRS, e.g. 1/5 Mbit/s); the plant holds each own frame back until
 its end on the emulated bus, so answers never come faster than physical. ``--unpaced`` answers
@@ -88,6 +92,7 @@ class PlantServer:
         self._ci, self._mi, self._vi = (fields.index("Channel"), fields.index("Measure"),
                                         fields.index("Voltage"))
         self._slots = np.arange(self.drive.n_slots)
+        self.v = np.zeros(len(self.nodes) * channels_per_node)  # drive voltage per global channel
 
     def global_channel(self, node: int, local: int) -> int:
         return self.node_index[node] * self.C + local
@@ -104,12 +109,13 @@ class PlantServer:
             mask = self._slots[None, :] < count[:, None]
             frame = np.broadcast_to(np.arange(n)[:, None], mask.shape)[mask]
             return (frame, nodes[frame], d["Channel"][mask], d["Measure"][mask],
-                    d["Voltage"][mask] * self.vscale, d["Seq"], int(bad_count.sum()))
-        frames, chans, meas, volts, seqs, bad = [], [], [], [], [], 0
+                    d["Voltage"][mask] * self.vscale, d["Seq"], d["Slew"], int(bad_count.sum()))
+        frames, chans, meas, volts, seqs, slews, bad = [], [], [], [], [], [], 0
         ci, mi, vi = self._ci, self._mi, self._vi
         for k in range(n):
             hdr, slots = self.drive.unpack(data[k].tobytes())
             seqs.append(hdr["Seq"])
+            slews.append(hdr["Slew"])
             if not 1 <= hdr["Count"] <= self.drive.n_slots:
                 bad += 1
             for s in slots:
@@ -119,10 +125,10 @@ class PlantServer:
                 volts.append(s[vi])
         frame = np.array(frames, dtype=np.intp)
         return (frame, nodes[frame], np.array(chans, dtype=np.int64), np.array(meas, dtype=np.int64),
-                np.array(volts, dtype=np.float64) * self.vscale, np.array(seqs), bad)
+                np.array(volts, dtype=np.float64) * self.vscale, np.array(seqs), np.array(slews), bad)
 
     # ------------------------------------------------------------------ handle
-    def _handle_one(self, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
+    def _handle_one(self, can_id: int, data: bytes) -> list[tuple[int, bytes, float]]:
         """One DriveSegments frame with plain Python (cheaper than numpy for small bursts)."""
         st = self.stats
         hdr, slots = self.drive.unpack(data)
@@ -146,9 +152,17 @@ class PlantServer:
             st.segments += 1
         res_ch, res_raw = [], []
         lo, hi, rs = RAW_SENSOR_LOST + 1, (1 << 21) - 1, self.rscale
+        vm = self.v
+        ramp = 0.0
         for b in batches:
             g = np.fromiter((x[0] for x in b), dtype=np.int64, count=len(b))
             v = np.fromiter((x[1] for x in b), dtype=np.float64, count=len(b))
+            for x in b:
+                if x[2]:
+                    dv = abs(x[1] - vm[x[0]])
+                    if dv > ramp:
+                        ramp = dv
+            vm[g] = v
             self.plant.apply(g, v)
             st.batches += 1
             mg = [x for x in b if x[2]]
@@ -165,14 +179,18 @@ class PlantServer:
         out = []
         n_slots = self.meas.n_slots
         mid = self.meas_base + node
+        ramp_s = ramp / (hdr["Slew"] * 1000.0) if hdr["Slew"] else 0.0
         for i in range(0, len(res_ch), n_slots):
             out.append((mid, self.meas.pack({"Count": min(n_slots, len(res_ch) - i), "Seq": hdr["Seq"]},
-                                            list(zip(res_ch[i:i + n_slots], res_raw[i:i + n_slots])))))
+                                            list(zip(res_ch[i:i + n_slots], res_raw[i:i + n_slots]))),
+                        ramp_s))
         return out
 
-    def handle(self, ids: np.ndarray, data: np.ndarray) -> list[tuple[int, bytes]]:
+    def handle(self, ids: np.ndarray, data: np.ndarray) -> list[tuple[int, bytes, float]]:
         """Apply the DriveSegments frames (``ids`` (N,), ``data`` (N, 64) uint8, already checked
-        for length) and return the Measurements frames to send as (can_id, 64-byte data)."""
+        for length) and return the Measurements frames to send as (can_id, 64-byte data,
+        ramp seconds): the answer is due once the longest measured segment of its DriveSegments
+        frame has ramped (|dV| / Slew) after the frame arrived."""
         st = self.stats
         n = len(ids)
         if n == 0:
@@ -190,7 +208,7 @@ class PlantServer:
             for k in range(n):
                 out += self._handle_one(int(ids[k]), data[k].tobytes())
             return out
-        frame, node, local, meas, volts, seqs, bad = self._segments(ids, data)
+        frame, node, local, meas, volts, seqs, slews, bad = self._segments(ids, data)
         st.frames_bad += bad
         ok = local < self.C
         if not ok.all():
@@ -219,9 +237,13 @@ class PlantServer:
         rank[order] = rank_sorted
         nb = int(rank_sorted.max()) + 1
         m_pos, m_val = [], []
+        ramp_v = np.zeros(nseg)  # |dV| of each segment
         for r in range(nb):
             sel = pos if nb == 1 else np.nonzero(rank == r)[0]
-            self.plant.apply(np.ascontiguousarray(glob[sel]), np.ascontiguousarray(volts[sel]))
+            gs = glob[sel]
+            ramp_v[sel] = np.abs(volts[sel] - self.v[gs])
+            self.v[gs] = volts[sel]
+            self.plant.apply(np.ascontiguousarray(gs), np.ascontiguousarray(volts[sel]))
             st.batches += 1
             ms = sel[meas[sel] != 0]
             if len(ms):
@@ -239,6 +261,8 @@ class PlantServer:
             raw[np.isin(glob[mp], list(self.sensor_lost))] = RAW_SENSOR_LOST
         mf = frame[mp]
         mch = local[mp]
+        slew_seg = slews[mf].astype(np.float64) * 1000.0  # V/s
+        ramp_seg = np.divide(ramp_v[mp], slew_seg, out=np.zeros(len(mp)), where=slew_seg > 0)
         st.measurements += len(mp)
         # one Measurements frame per answered DriveSegments frame (15 slots >= its segments)
         n_slots = self.meas.n_slots
@@ -247,6 +271,7 @@ class PlantServer:
         fr = mf[starts]
         can_ids = (self.meas_base + (ids[fr] & 0xF)).tolist()
         seq_f = np.asarray(seqs)[fr]
+        ramp_f = np.maximum.reduceat(ramp_seg, starts).tolist()
         out = []
         if len(fr) >= 4 and counts.max() <= n_slots:
             slot_i = np.arange(len(mf)) - np.repeat(starts, counts)
@@ -257,13 +282,13 @@ class PlantServer:
             rem[row, slot_i] = raw
             data = self.meas.pack_batch({"Count": counts, "Seq": seq_f}, {"Channel": chan, "Remnant": rem},
                                         len(fr))
-            return [(cid, data[k].tobytes()) for k, cid in enumerate(can_ids)]
+            return [(cid, data[k].tobytes(), ramp_f[k]) for k, cid in enumerate(can_ids)]
         mch_l, raw_l = mch.tolist(), raw.tolist()
         for k, (a, c) in enumerate(zip(starts.tolist(), counts.tolist())):
             for i in range(a, a + c, n_slots):
                 j = min(i + n_slots, a + c)
                 out.append((can_ids[k], self.meas.pack({"Count": j - i, "Seq": int(seq_f[k])},
-                                                       list(zip(mch_l[i:j], raw_l[i:j])))))
+                                                       list(zip(mch_l[i:j], raw_l[i:j]))), ramp_f[k]))
         return out
 
 
@@ -281,13 +306,14 @@ class PlantNode:
     """The I/O loop around a :class:`PlantServer` on an open python-can socketcan bus."""
 
     def __init__(self, bus, server: PlantServer, clock: BusClock, *, channel_name: str = "vcan0",
-                 stats_interval: float = 0.0, out=sys.stderr) -> None:
+                 stats_interval: float = 0.0, ramp_delay: bool = True, out=sys.stderr) -> None:
         self.bus = bus
         self.server = server
         self.clock = clock
         self.name = channel_name
         self.tx = RawSender(bus)
         self.stats_interval = stats_interval
+        self.ramp_delay = ramp_delay
         self.out = out
         self.stop = False
 
@@ -299,10 +325,14 @@ class PlantNode:
         signal.signal(signal.SIGINT, handler)
 
     def serve(self, duration: float = 0.0) -> dict:
+        import heapq
+
         sock = self.bus.socket
         srv, clk, st = self.server, self.clock, self.server.stats
         t_end = time.monotonic() + duration if duration > 0 else float("inf")
         next_stats = time.monotonic() + self.stats_interval if self.stats_interval > 0 else float("inf")
+        due: list = []  # heap of (due time, n, can_id, data): answers waiting for their ramp
+        n_due = 0
         while not self.stop:
             now = time.monotonic()
             if now >= t_end:
@@ -310,7 +340,14 @@ class PlantNode:
             if now >= next_stats:
                 self.print_stats()
                 next_stats = now + self.stats_interval
-            recs = recv_records(sock, min(0.1, t_end - now), max_frames=512)
+            while due and due[0][0] <= now:
+                _, _, can_id, payload = heapq.heappop(due)
+                self._send(can_id, payload)
+                now = time.monotonic()
+            wait = min(0.1, t_end - now)
+            if due:
+                wait = max(0.0, min(wait, due[0][0] - now))
+            recs = recv_records(sock, wait, max_frames=512)
             if not recs:
                 continue
             now = time.monotonic()
@@ -318,28 +355,35 @@ class PlantNode:
             st.max_burst = max(st.max_burst, len(recs))
             ids, lens, data = records_to_arrays(recs)
             st.frames_bad += len(recs) - len(ids)
+            if not len(ids):
+                continue
             # account for everything seen (FD with BRS as sent by the nodes)
-            if len(ids):
-                if (lens == 64).all():
-                    clk.seen_many(len(ids), 64, now=now)
-                else:
-                    for L in lens.tolist():
-                        clk.seen(L, now=now)
-                ok = lens == srv.drive.length
-                st.frames_bad += int((~ok).sum())
-                replies = srv.handle(ids[ok], data[ok])
+            if (lens == 64).all():
+                end = clk.seen_many(len(ids), 64, now=now)
             else:
-                replies = []
-            for can_id, payload in replies:
-                t_done = clk.reserve(len(payload))
-                backlog = t_done - time.monotonic()
-                if backlog > st.max_backlog_s:
-                    st.max_backlog_s = backlog
-                if clk.paced:
-                    st.paced_wait_s += clk.wait_until(t_done)
-                self.tx.send_raw(pack_fd(can_id, payload))
-                st.frames_tx += 1
+                for L in lens.tolist():
+                    end = clk.seen(L, now=now)
+            ok = lens == srv.drive.length
+            st.frames_bad += int((~ok).sum())
+            base = end if clk.paced else now  # the frames arrived at the end of their bus time
+            for can_id, payload, ramp in srv.handle(ids[ok], data[ok]):
+                if self.ramp_delay and ramp > 0:
+                    n_due += 1
+                    heapq.heappush(due, (base + ramp, n_due, can_id, payload))
+                else:
+                    self._send(can_id, payload)
         return self.summary()
+
+    def _send(self, can_id: int, payload: bytes) -> None:
+        st, clk = self.server.stats, self.clock
+        t_done = clk.reserve(len(payload))
+        backlog = t_done - time.monotonic()
+        if backlog > st.max_backlog_s:
+            st.max_backlog_s = backlog
+        if clk.paced:
+            st.paced_wait_s += clk.wait_until(t_done)
+        self.tx.send_raw(pack_fd(can_id, payload))
+        st.frames_tx += 1
 
     def summary(self) -> dict:
         d = self.server.stats.as_dict()
@@ -362,7 +406,7 @@ class PlantNode:
 class PlantConfig:
     nodes: list[int] = field(default_factory=lambda: [0])
     channels_per_node: int = 256
-    levels: int = 64  # Preisach grid n (n x n)
+    levels: int = 2000  # Preisach grid n (n x n): remnant steps ~2/n, below the 1e-3 tolerance
     a_max: float = 400.0
     weights: str = "uniform"  # uniform | gaussian
     tables: int = 1  # several tables: channels use table (global channel % tables)

@@ -38,7 +38,7 @@ def drive_frame(node, seq, segs, slew=100):
 def run(server, msgs):
     recs = [pack_fd(m.arbitration_id, bytes(m.data)) for m in msgs]
     ids, lens, data = records_to_arrays(recs)
-    return server.handle(ids, data)
+    return [(c, d) for c, d, _ramp in server.handle(ids, data)]
 
 
 def decode_all(out):
@@ -104,3 +104,15 @@ def test_remnant_clipped_below_lost_code():
     out = run(srv, [drive_frame(0, 1, [(0, 1, 0.0)])])
     d = P.decode(out[0][0], out[0][1], scaling=False)
     assert d.signals["Meas0_Remnant"] == RAW_SENSOR_LOST + 1
+
+
+@pytest.mark.parametrize("nframes", [1, 8])
+def test_ramp_time_of_measured_segment(nframes):
+    rec = Recorder(256)
+    srv = PlantServer(rec, nodes=[0], channels_per_node=256, proto=P)
+    msgs = [drive_frame(0, k, [(k, 0, 250.0), (k, 1, 0.0)], slew=100) for k in range(nframes)]
+    recs = [pack_fd(m.arbitration_id, bytes(m.data)) for m in msgs]
+    out = srv.handle(*records_to_arrays(recs)[::2])
+    assert len(out) == nframes
+    for _cid, _data, ramp in out:
+        assert ramp == pytest.approx(250.0 / 100 / 1000)  # 250 V at 100 V/ms = 2.5 ms

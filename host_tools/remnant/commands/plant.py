@@ -33,7 +33,8 @@ def add_arguments(p):
     p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
     p.add_argument("--nodes", default="0", help="firmware nodes served, e.g. 0,1,2,3 (default 0)")
     p.add_argument("--channels-per-node", type=int, default=256, help="channels of each node (256)")
-    p.add_argument("--levels", type=int, default=64, help="Preisach grid n (default 64)")
+    p.add_argument("--levels", type=int, default=2000,
+                   help="Preisach grid n (default 2000: remnant steps 1e-3, within the tolerance)")
     p.add_argument("--a-max", type=float, default=400.0, help="saturation amplitude in V (400)")
     p.add_argument("--weights", choices=("uniform", "gaussian"), default="uniform")
     p.add_argument("--tables", type=int, default=1, help="number of weight tables (channel %% K)")
@@ -48,6 +49,8 @@ def add_arguments(p):
     p.add_argument("--bitrate", type=float, default=1_000_000, help="nominal bit rate (1e6)")
     p.add_argument("--data-bitrate", type=float, default=5_000_000, help="data bit rate (5e6)")
     p.add_argument("--unpaced", action="store_true", help="answer at vcan speed (no pacing)")
+    p.add_argument("--no-ramp-delay", action="store_true",
+                   help="answer measurements at once instead of after the segment's ramp (|dV|/slew)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0: never)")
     p.add_argument("--stats-interval", type=float, default=0.0, help="print stats every S s")
     p.add_argument("--summary-json", help="write the summary as JSON to this file at exit")
@@ -79,7 +82,8 @@ def run(args):
                          sensor_lost=lost)
     bus = open_bus(args.bus, can_filters=plant_filters(proto, nodes), rcvbuf=4 << 20)
     clock = BusClock(args.bitrate, args.data_bitrate, paced=not args.unpaced)
-    node = PlantNode(bus, server, clock, channel_name=args.bus, stats_interval=args.stats_interval)
+    node = PlantNode(bus, server, clock, channel_name=args.bus, stats_interval=args.stats_interval,
+                     ramp_delay=not args.no_ramp_delay)
     node.install_signal_handlers()
     pace = "unpaced" if args.unpaced else f"paced {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s"
     print(f"remnant plant ready: {args.bus}, nodes {','.join(map(str, nodes))} x "
