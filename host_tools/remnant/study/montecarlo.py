@@ -346,6 +346,11 @@ def to_json(res: StudyResult) -> dict:
         "weights": res.weights_info,
         "model": res.model_info,
         "iteration_definition": ITERATION_DEFINITION,
+        "per_sample_note": (
+            "iterations of a run that did not converge = the measurements it made (its stop_reason says "
+            "why it stopped); final_error = e of the last measurement (as read, with noise), "
+            "final_true_error = the plant's noise-free remnant minus y_d at the last measurement"
+        ),
         "plant": {
             "thresholds": "centres",
             "post_reset_remnant": res.post_reset_remnant,

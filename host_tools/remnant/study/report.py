@@ -98,7 +98,18 @@ def print_report(res: StudyResult, console: Console) -> None:
     console.print(f"Wall time of the study: {res.wall_time_s:.1f} s")
 
 
+def _strict(x):
+    """NaN / inf -> None, so the file is strict JSON."""
+    if isinstance(x, float):
+        return x if np.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _strict(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_strict(v) for v in x]
+    return x
+
+
 def write_json(res: StudyResult, path: Path) -> Path:
-    data = to_json(res)
-    path.write_text(json.dumps(data, indent=1, allow_nan=True) + "\n")
+    data = _strict(to_json(res))
+    path.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
     return path
