@@ -3,6 +3,8 @@
 
 #include "glue_internal.h"
 
+_Static_assert(RM_CAN_TXQ_LEN >= 2U && RM_CAN_TXQ_LEN <= 255U, "RM_CAN_TXQ_LEN must be in 2..255");
+
 int rm_can_q_push(rm_can_glue_t *g, const rm_can_frame_t *f)
 {
     if (g->q_len >= RM_CAN_TXQ_LEN) {

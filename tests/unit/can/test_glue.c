@@ -706,6 +706,52 @@ static void test_tx_overflow_counted_and_reported(void **state)
     assert_int_equal(h.frames_dropped, 7);
 }
 
+/* Random frames (any id of ours or not, any length, any bytes): never a crash, and every
+ * NodeCommand / SetTargets frame of this node gets exactly one CommandAck with its seq. */
+static void test_random_frames_one_ack_each(void **state)
+{
+    fixture_t *x = *state;
+    uint32_t rng = 12345U;
+    const uint32_t ids[6] = {0x023, 0x043, 0x113, 0x024, 0x703, 0x100};
+    drain(x);
+    for (int i = 0; i < 3000; i++) {
+        uint8_t d[64];
+        rng = rng * 1103515245U + 12345U;
+        const uint32_t id = ids[(rng >> 16) % 6U];
+        rng = rng * 1103515245U + 12345U;
+        uint8_t len = (uint8_t)((rng >> 16) % 65U);
+        if ((i % 4) == 0) {
+            len = id == 0x023 ? 12U : 64U; /* well-formed length, random content */
+        }
+        for (size_t k = 0; k < sizeof d; k++) {
+            rng = rng * 1103515245U + 12345U;
+            d[k] = (uint8_t)(rng >> 24);
+        }
+        if (id == 0x023 && (i % 8) == 0) {
+            d[0] = (uint8_t)(1U + (d[0] % 8U)); /* a valid opcode now and then */
+        }
+        (void)rm_can_handle_frame(&x->glue, &x->core, x->now, id, d, len);
+        x->now += 37U;
+        drain(x);
+        size_t acks = count_of(x, REMNANT_CAN_COMMAND_ACK_FRAME_ID);
+        if ((id == 0x023 && len >= 2U) || (id == 0x043 && len >= 1U)) {
+            assert_int_equal(acks, 1);
+            struct remnant_can_command_ack_t a = ack_of(find(x, REMNANT_CAN_COMMAND_ACK_FRAME_ID, 0));
+            assert_int_equal(a.seq, id == 0x023 ? d[1] : d[0]);
+            assert_int_equal(a.opcode, id == 0x023 ? d[0] : RM_CAN_OPCODE_SET_TARGETS);
+            assert_true(a.result <= 0);
+        } else {
+            assert_int_equal(acks, 0);
+        }
+        plant(x);
+        for (size_t k = 0; k < x->nf; k++) {
+            assert_true(x->f[k].len <= 64U);
+            assert_int_equal(rm_can_node(x->f[k].id), NODE);
+        }
+    }
+    assert_int_equal(x->glue.count.dropped, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -727,6 +773,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_safety_ramp_after_shutdown, setup, teardown),
         cmocka_unit_test_setup_teardown(test_one_slew_per_frame, setup, teardown),
         cmocka_unit_test_setup_teardown(test_tx_overflow_counted_and_reported, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_random_frames_one_ack_each, setup, teardown),
     };
     return cmocka_run_group_tests_name("can_glue", tests, NULL, NULL);
 }
