@@ -86,6 +86,7 @@ void bind_common_interface(nb::class_<Op> &cls) {
             "(n, n) int8: +1 / -1 for each relay (j <= i), 0 above the diagonal.")
         .def("copy", [](const Op &op) { return Op(op); }, "An independent copy (a FastPreisach copy shares the Everett table).")
         .def("__copy__", [](const Op &op) { return Op(op); })
+        .def("__deepcopy__", [](const Op &op, nb::handle /*memo*/) { return Op(op); }, nb::arg("memo"))
         .def("remnant", &Op::rho, nb::arg("A"), nb::arg("reset_sign") = -1,
              "Remnant (normalized units) after the reset to reset_sign * a_max and back to 0, then the\n"
              "pulse 0 -> A -> 0 (A in V); reset_sign = 0: no reset, from the current interface (the\n"

@@ -1,5 +1,7 @@
 #include "remnant/sim/batch_plant.hpp"
 
+#include "remnant/sim/seeding.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -7,13 +9,6 @@
 namespace remnant::sim {
 
 namespace {
-
-uint64_t mix_seed(uint64_t seed, uint64_t channel) {  // splitmix64 finalizer: one seed per channel
-    uint64_t z = seed + 0x9E3779B97F4A7C15ull * (channel + 1);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
 
 template <class T>
 void require_per_channel(const std::vector<T> &v, int channels, const char *name) {
@@ -133,7 +128,7 @@ void BatchPlant::measure(const int32_t *channels, size_t count, double *out) {
 }
 
 void BatchPlant::set_random_interfaces(uint64_t seed, int depth) {
-    for (size_t ch = 0; ch < ops_.size(); ++ch) ops_[ch].set_random_interface(mix_seed(seed, ch), depth);
+    for (size_t ch = 0; ch < ops_.size(); ++ch) ops_[ch].set_random_interface(derive_seed(seed, ch), depth);
     volts_.assign(volts_.size(), 0.0);
 }
 

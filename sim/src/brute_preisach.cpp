@@ -61,12 +61,7 @@ void BrutePreisach::set_positive_saturation() {
 
 void BrutePreisach::set_interface(const std::vector<Corner> &corners) {
     const int n = this->n();
-    for (size_t k = 0; k < corners.size(); ++k) {
-        const Corner c = corners[k];
-        if (c.q < 1 || c.q > c.p || c.p > n || (k > 0 && !(c.p < corners[k - 1].p && c.q > corners[k - 1].q)))
-            throw std::invalid_argument("not a staircase: corner " + std::to_string(k) +
-                                        " must have 0 < q <= p <= n, p decreasing, q increasing");
-    }
+    validate_staircase(corners, n);
     set_negative_saturation();
     for (const Corner &c : corners)
         for (int i = 0; i < c.p; ++i)

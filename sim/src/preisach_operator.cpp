@@ -6,32 +6,15 @@
 #include <string>
 
 #include "remnant/sim/remnant_curve.hpp"
+#include "remnant/sim/seeding.hpp"
 
 namespace remnant::sim {
 
-namespace {
-
-// splitmix64: a portable generator, so a seed gives the same interface on every platform
-// (std:: distributions are implementation-defined).
-uint64_t splitmix64(uint64_t &state) {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-double unit_open(uint64_t &state) {  // uniform in (0, 1)
-    return (static_cast<double>(splitmix64(state) >> 11) + 0.5) * 0x1.0p-53;
-}
-
-// Remnant of the pulse 0 -> A -> 0 applied to a copy of `start`.
-double pulse_from(const PreisachOperator &start, double A) {
+double pulse_remnant(const PreisachOperator &start, double A) {
     auto op = start.clone();
     op->apply(A);
     return op->apply(0.0);
 }
-
-}  // namespace
 
 void require_reset_sign(int reset_sign) {
     if (reset_sign < -1 || reset_sign > 1)
@@ -89,27 +72,27 @@ double PreisachOperator::rho_inv(double y, int reset_sign) const {
     require_finite_input(y, "target remnant y");
     const auto start = after_reset(reset_sign);
     auto [lo, hi] = pulse_range(grid(), reset_sign);
-    if (reset_sign == 0) (y >= pulse_from(*start, 0.0) ? lo : hi) = 0.0;
+    if (reset_sign == 0) (y >= pulse_remnant(*start, 0.0) ? lo : hi) = 0.0;
     const bool positive_side = lo >= 0.0;
     const double resolution = 1e-13 * a_max();
     if (positive_side) {
-        if (pulse_from(*start, lo) >= y) return lo;
-        if (pulse_from(*start, hi) < y) return hi;
+        if (pulse_remnant(*start, lo) >= y) return lo;
+        if (pulse_remnant(*start, hi) < y) return hi;
         // invariant: rho(lo) < y <= rho(hi)
         while (hi - lo > resolution) {
             const double mid = 0.5 * (lo + hi);
             if (mid <= lo || mid >= hi) break;
-            (pulse_from(*start, mid) >= y ? hi : lo) = mid;
+            (pulse_remnant(*start, mid) >= y ? hi : lo) = mid;
         }
         return hi;
     }
-    if (pulse_from(*start, hi) <= y) return hi;
-    if (pulse_from(*start, lo) > y) return lo;
+    if (pulse_remnant(*start, hi) <= y) return hi;
+    if (pulse_remnant(*start, lo) > y) return lo;
     // invariant: rho(lo) <= y < rho(hi)
     while (hi - lo > resolution) {
         const double mid = 0.5 * (lo + hi);
         if (mid <= lo || mid >= hi) break;
-        (pulse_from(*start, mid) <= y ? lo : hi) = mid;
+        (pulse_remnant(*start, mid) <= y ? lo : hi) = mid;
     }
     return lo;
 }

@@ -8,12 +8,6 @@ namespace remnant::sim {
 
 namespace {
 
-double pulse_from(const PreisachOperator &start, double A) {
-    auto op = start.clone();
-    op->apply(A);
-    return op->apply(0.0);
-}
-
 // One amplitude per threshold a pulse on [lo, hi] can cross (A > t_k on the positive side,
 // A < t_k on the negative side), placed in that threshold's cell on the correct side of 0:
 // drho there is the slope of the step at t_k. With nodes, t = +-a_max cannot be crossed.
@@ -42,7 +36,7 @@ std::vector<double> remnant_curve(const PreisachOperator &op, const std::vector<
     y.reserve(As.size());
     for (double A : As) {
         require_finite_input(A, "pulse amplitude A");
-        y.push_back(pulse_from(*start, A));
+        y.push_back(pulse_remnant(*start, A));
     }
     return y;
 }

@@ -26,8 +26,7 @@ void Staircase::set_full(int n, const EverettTable &table) {
     push({n, n}, table);
 }
 
-void Staircase::set(const std::vector<Corner> &corners, const EverettTable &table) {
-    const int n = table.n();
+void validate_staircase(const std::vector<Corner> &corners, int n) {
     for (size_t k = 0; k < corners.size(); ++k) {
         const Corner c = corners[k];
         const std::string at = "staircase corner " + std::to_string(k) + " (p=" + std::to_string(c.p) +
@@ -37,6 +36,10 @@ void Staircase::set(const std::vector<Corner> &corners, const EverettTable &tabl
         if (k > 0 && !(c.p < corners[k - 1].p && c.q > corners[k - 1].q))
             throw std::invalid_argument(at + ": p must strictly decrease and q strictly increase");
     }
+}
+
+void Staircase::set(const std::vector<Corner> &corners, const EverettTable &table) {
+    validate_staircase(corners, table.n());
     corners_ = corners;
     sums_.assign(corners_.size(), 0.0);
     resum_from(0, table);

@@ -57,6 +57,9 @@ void require_reset_sign(int reset_sign);
 // pulse 0 -> A -> 0. Returns the remnant.
 double apply_remnant_pulse(PreisachOperator &op, double A, int reset_sign);
 
+// Remnant of the pulse 0 -> A -> 0 applied to a copy of `start` (start unchanged).
+double pulse_remnant(const PreisachOperator &start, double A);
+
 // Random decreasing alternating extrema +r1, -r2, +r3, ... (a_max > r1 > r2 > ... > 0, `depth`
 // of them, from a portable seeded generator), followed by 0. Throws for depth < 0.
 std::vector<double> random_history(uint64_t seed, int depth, double a_max);

@@ -17,6 +17,9 @@ struct Corner {
     int q;  // columns j < q are up (to row p)
 };
 
+// Throws std::invalid_argument unless the corners form a staircase for an n-grid.
+void validate_staircase(const std::vector<Corner> &corners, int n);
+
 class Staircase {
 public:
     Staircase() = default;
