@@ -123,6 +123,9 @@ static int begin(rm_core_t *c, uint16_t i)
 
 static int range(const rm_core_t *c, const rm_command_t *cmd, uint16_t *first, uint16_t *end)
 {
+    if (cmd->channel_first >= c->cfg.channels) {
+        return -RM_ERR_BAD_CHANNEL;
+    }
     if (cmd->channel_count == 0U) {
         *first = 0;
         *end = c->cfg.channels;

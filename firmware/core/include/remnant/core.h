@@ -94,7 +94,9 @@ typedef enum {
 #define RM_PARAM_N_AMP 34U      /* 1..channels */
 #define RM_PARAM_SETTLE_US 35U  /* >= 0 */
 
-/* A NodeCommand, as decoded by the port. channel_count == 0 means all channels. */
+/* A NodeCommand, as decoded by the port. channel_count == 0 means all channels (channel_first
+ * must still be a valid channel, normally 0); otherwise channel_first .. +channel_count-1 must
+ * all exist (-RM_ERR_BAD_CHANNEL). Node-wide SET_PARAM ids ignore the range. */
 typedef struct rm_command {
     uint8_t opcode;         /* rm_opcode_t */
     uint8_t seq;            /* echoed by the port in CommandAck; unused by the core */
