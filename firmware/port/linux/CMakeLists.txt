@@ -1,5 +1,4 @@
 # remnant-node: the Linux node (SocketCAN CAN FD + epoll/timerfd/signalfd around the core).
-include(${CMAKE_CURRENT_SOURCE_DIR}/../../can/CMakeLists.txt)
 
 add_executable(remnant-node
   main.c

@@ -1,5 +1,4 @@
 # CMocka tests of firmware/can (the CAN glue), linked with the real core.
-include(${CMAKE_CURRENT_SOURCE_DIR}/../../../firmware/can/CMakeLists.txt)
 find_library(CMOCKA_LIBRARY cmocka REQUIRED)
 find_path(CMOCKA_INCLUDE_DIR cmocka.h REQUIRED)
 
