@@ -159,20 +159,22 @@ class NodeClient:
 
         for d in got:
             take(d)
-        deadline = time.monotonic() + timeout
+        # the node may spread its answer over ticks: wait while states keep coming
+        # (``timeout`` without a new one ends the wait), at most 10 s plus 20 ms per channel
+        hard = time.monotonic() + 10.0 + 0.02 * expected
         while len(statuses) < expected:
-            progressed = False
+            deadline = min(hard, time.monotonic() + timeout)
+            before = len(statuses)
             for d in self.frames(deadline):
                 if d.name == "ChannelStatus" and d.node == node:
                     take(d)
-                    progressed = True
                     if len(statuses) >= expected:
                         break
-            if not progressed:
+            if len(statuses) == before or time.monotonic() >= hard:
                 break
         if len(statuses) < expected:
             raise NoAnswer(f"node {node} on {self.name} sent {len(statuses)} of {expected} "
-                           f"channel states within {timeout:g} s")
+                           f"channel states (none for {timeout:g} s)")
         return [statuses[k] for k in sorted(statuses)]
 
     def heartbeat(self, node: int, timeout: float = 1.0) -> dict:
