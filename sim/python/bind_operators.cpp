@@ -98,9 +98,10 @@ void bind_common_interface(nb::class_<Op> &cls) {
             },
             nb::arg("As"), nb::arg("reset_sign") = -1, "remnant() at each amplitude of As (V); float64 array.")
         .def("slope", &Op::drho, nb::arg("A"), nb::arg("reset_sign") = -1,
-             "Upper-right slope d rho / dA (1/V) from the weights: 2 * (weight of the row (A >= 0) or\n"
-             "column (A < 0) of A's cell that the pulse newly switches) / h. Constant over a cell; the\n"
-             "brute-force remnant changes by h * slope across the cell's threshold.")
+             "Upper-right slope d rho / dA (1/V) from the weights: 2 * (weight of the row (A > 0) or\n"
+             "column (A < 0) of A's cell that the pulse newly switches) / h; at A = 0 the side the pulse\n"
+             "of reset_sign moves into (reset_sign = +1: the first cell below 0). Constant over a cell;\n"
+             "the brute-force remnant changes by h * slope across the cell's threshold.")
         .def("rho_inv", &Op::rho_inv, nb::arg("y"), nb::arg("reset_sign") = -1,
              "Amplitude (V) whose remnant reaches y, by bisection on the monotone curve: the smallest |A|\n"
              "with rho(A) >= y (A >= 0) or rho(A) <= y (A <= 0), clamped to [0, a_max] (reset_sign = -1),\n"

@@ -72,14 +72,13 @@ void BrutePreisach::set_interface(const std::vector<Corner> &corners) {
 void BrutePreisach::relay_states(int8_t *out) const { std::copy(r_.begin(), r_.end(), out); }
 
 double BrutePreisach::drho(double A, int reset_sign) const {
-    require_finite_input(A, "pulse amplitude A");
+    const auto [rows, k] = slope_cell(A, reset_sign);
     const auto start_op = after_reset(reset_sign);
     const auto &start = static_cast<const BrutePreisach &>(*start_op).r_;
     const Grid &g = grid();
     const int n = this->n();
-    const int k = g.cell_of(A);
     double switched = 0.0;
-    if (A >= 0.0) {
+    if (rows) {
         // Row k: off now, switched on by the peak, kept on by the return to 0 (beta <= 0).
         for (int j = 0; j <= k; ++j)
             if (start[static_cast<size_t>(k) * n + j] == -1 && g.threshold(j) <= 0.0) switched += w_(k, j);

@@ -33,8 +33,7 @@ void FastPreisach::set_offset(double offset) {
 }
 
 double FastPreisach::drho(double A, int reset_sign) const {
-    require_reset_sign(reset_sign);
-    require_finite_input(A, "pulse amplitude A");
+    const auto [rows, k] = slope_cell(A, reset_sign);
     const Grid &g = grid();
     // The interface the pulse starts from (the reset, then the return to 0).
     Staircase start = stair_;
@@ -45,9 +44,8 @@ double FastPreisach::drho(double A, int reset_sign) const {
     const int a0 = g.count_below(0.0), d0 = g.count_at_or_below(0.0);
     start.apply(a0, d0, *table_);
 
-    const int k = g.cell_of(A);
     double switched;
-    if (A >= 0.0) {
+    if (rows) {
         // Row k goes up to the diagonal at the peak; the return to 0 keeps columns j < d0.
         // Newly up: columns from the row's current extent to min(k + 1, d0).
         switched = table_->row_sum(k, start.row_extent(k), std::min(k + 1, d0));

@@ -58,6 +58,16 @@ std::unique_ptr<PreisachOperator> PreisachOperator::after_reset(int reset_sign) 
     return op;
 }
 
+PreisachOperator::SlopeCell PreisachOperator::slope_cell(double A, int reset_sign) const {
+    require_reset_sign(reset_sign);
+    require_finite_input(A, "pulse amplitude A");
+    const bool rows = A > 0.0 || (A == 0.0 && reset_sign <= 0);
+    if (A != 0.0) return {rows, grid_.cell_of(A)};
+    // From 0 a positive pulse first passes the smallest t_k >= 0, a negative one the largest t_k <= 0.
+    const int k = rows ? grid_.count_below(0.0) : grid_.count_at_or_below(0.0) - 1;
+    return {rows, std::clamp(k, 0, grid_.n() - 1)};
+}
+
 double PreisachOperator::rho(double A, int reset_sign) const {
     auto op = clone();
     return apply_remnant_pulse(*op, A, reset_sign);

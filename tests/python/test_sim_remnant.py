@@ -88,6 +88,21 @@ def test_slope_jumps_exactly_at_interface_vertices():
                 assert one_cell == pytest.approx(fast.h * slopes[j], rel=1e-9)
 
 
+@pytest.mark.parametrize("thresholds, n", [("centres", 30), ("centres", 31), ("nodes", 30), ("nodes", 31)])
+def test_slope_at_zero_is_taken_on_the_pulse_side(thresholds, n):
+    rng = np.random.default_rng(n)
+    fast, brute = pair(random_weights(n, rng), thresholds, seed=3)
+    t, d = fast.threshold_values, fast.h / 4
+    t_up, t_down = t[t >= 0].min(), t[t <= 0].max()  # the first thresholds each pulse crosses
+    for s in (-1, 1):
+        assert fast.slope(0.0, s) == pytest.approx(brute.slope(0.0, s), rel=1e-9, abs=1e-15)
+    jump_up = brute.remnant(t_up + d, -1) - brute.remnant(max(t_up - d, 0.0), -1)
+    jump_down = brute.remnant(min(t_down + d, 0.0), 1) - brute.remnant(t_down - d, 1)
+    assert fast.slope(0.0, -1) * fast.h == pytest.approx(jump_up, rel=1e-9)
+    assert fast.slope(0.0, 1) * fast.h == pytest.approx(jump_down, rel=1e-9)
+    assert fast.slope(0.0, 1) > 0 and fast.slope(0.0, -1) > 0
+
+
 def test_nodes_reset_leaves_a_vertex_at_the_bottom_column():
     """With nodes the -a_max reset keeps column 0: its relays no longer switch (slope drops by 2 W[k,0]/h)."""
     rng = np.random.default_rng(2)

@@ -26,7 +26,8 @@ public:
     std::unique_ptr<PreisachOperator> clone() const override { return std::make_unique<FastPreisach>(*this); }
 
     // Upper-right slope of rho from the weights (sim/README.md): 2 * gain * (weight of the
-    // cell's row (A >= 0) or column (A < 0) that the pulse newly switches) / h, in 1/V.
+    // cell's row (A > 0) or column (A < 0) that the pulse newly switches) / h, in 1/V; at A = 0
+    // the side the pulse of reset_sign moves into (slope_cell()).
     double drho(double A, int reset_sign) const override;
 
     const Staircase &staircase() const { return stair_; }

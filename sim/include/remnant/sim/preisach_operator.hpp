@@ -46,6 +46,17 @@ public:
     // for reset_sign = 0 (the interface every pulse of rho(., reset_sign) starts from).
     std::unique_ptr<PreisachOperator> after_reset(int reset_sign) const;
 
+protected:
+    // Where drho(A, reset_sign) is taken: the pulse's side (A > 0 rows, A < 0 columns; A = 0 is
+    // on the side the pulse of reset_sign moves into: columns for +1, rows otherwise) and the
+    // cell: the upper-right one (Grid::cell_of); at A = 0 the first threshold the pulse crosses,
+    // found by exact threshold counts (0 may be a cell boundary).
+    struct SlopeCell {
+        bool rows;  // true: a positive pulse switches row `k` up; false: a negative one column `k` down
+        int k;
+    };
+    SlopeCell slope_cell(double A, int reset_sign) const;
+
 private:
     Grid grid_;
 };
