@@ -127,14 +127,18 @@ def start_logger(bus: str, out: Path, log: Path, *, extra=()) -> Proc:
     return p
 
 
-def start_node(bus: str, log: Path, *, node=0, channels=256, table: Path, tick_us=100,
-               amplifiers=None, binary: Path | None = None, extra=(), ready_timeout=10.0) -> Proc:
-    """Start ``remnant-node`` and wait for its first Heartbeat."""
+def start_node(bus: str, log: Path, *, node=0, channels=256, table: Path | None = None,
+               tick_us=1000, amplifiers=None, binary: Path | None = None, extra=(),
+               ready_timeout=10.0) -> Proc:
+    """Start ``remnant-node`` and wait for its first Heartbeat (``table`` None: the node's
+    built-in uniform table)."""
     binary = Path(binary or node_binary())
     if not binary.exists():
         raise FileNotFoundError(f"node binary {binary} missing (build it: cmake --build build)")
     argv = [str(binary), "--bus", bus, "--node", str(node), "--channels", str(channels),
-            "--tick-us", str(tick_us), "--table", str(table), *extra]
+            "--tick-us", str(tick_us), "-v", *extra]
+    if table is not None:
+        argv += ["--table", str(table)]
     if amplifiers is not None:
         argv += ["--amplifiers", str(amplifiers)]
     p = Proc(f"node{node}", argv, log)
@@ -229,3 +233,92 @@ class NodeEmulator:
                     got[can_id & 0xF][ch] = raw * self.rscale
                     have += 1
         return got, time.monotonic() - t0
+
+
+def build_table(out: Path) -> Path | None:
+    """``remnant table build`` into ``out`` (None when the command does not exist yet)."""
+    from remnant.cli import command_modules
+
+    if "table" not in command_modules():
+        return None
+    r = subprocess.run(remnant_cmd() + ["table", "build", "--weights", "uniform", "--a-max", "400",
+                                        "-o", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+class Supervisor:
+    """Host side of a run that survives restarts: sets law + targets, STARTs, watches the
+    heartbeats and re-sends law + targets + START when a node restarted (uptime went back) and
+    CLEAR_FAULT + START when channels faulted (e.g. the plant was away), until every channel of
+    every node has converged."""
+
+    def __init__(self, bus_name: str, nodes, targets: dict, law: str = "safe_secant") -> None:
+        from remnant.can.bus import open_bus
+        from remnant.can.client import NodeClient, operator_filters
+        from remnant.can.codec import protocol
+        from remnant.commands._operator import LAWS
+
+        self.p = protocol()
+        self.nodes = list(nodes)
+        self.targets = targets
+        self.law = LAWS[law]
+        self.bus = open_bus(bus_name, can_filters=operator_filters(self.p, self.nodes), rcvbuf=8 << 20)
+        self.c = NodeClient(self.bus, channel_name=bus_name, proto=self.p, timeout=1.0)
+        self.uptime = {}
+        self.restarts = {n: 0 for n in self.nodes}
+        self.recoveries = 0
+
+    def close(self):
+        self.bus.shutdown()
+
+    def program(self, node):
+        self.c.command(node, "SELECT_LAW", law=self.law)
+        self.c.set_targets(node, list(enumerate(float(v) for v in self.targets[node])))
+        self.c.command(node, "START")
+
+    def start(self):
+        for n in self.nodes:
+            self.program(n)
+
+    def poll(self, seconds: float, on_tick=None) -> dict:
+        """Watch heartbeats for ``seconds``; returns the last heartbeat per node."""
+        last = {}
+        end = time.monotonic() + seconds
+        for d in self.c.frames(end):
+            if d.name != "Heartbeat" or d.node not in self.nodes:
+                continue
+            up = d.signals["UptimeMs"]
+            if d.node in self.uptime and up < self.uptime[d.node]:
+                self.restarts[d.node] += 1
+                self.uptime[d.node] = up
+                self.program(d.node)  # a new node process: it lost targets and law
+                continue
+            self.uptime[d.node] = up
+            last[d.node] = d.signals
+        return last
+
+    def run(self, timeout: float, on_tick=None) -> dict:
+        """Until every channel converged; returns {node: [status rows]}."""
+        t0 = time.monotonic()
+        self.start()
+        time.sleep(0.3)
+        while time.monotonic() - t0 < timeout:
+            if on_tick:
+                on_tick(time.monotonic() - t0)
+            hb = self.poll(0.35)
+            if set(hb) != set(self.nodes) or any(h["Active"] for h in hb.values()):
+                continue
+            rows = {n: self.c.query(n, 0, 0, timeout=1.0) for n in self.nodes}
+            conv = self.p.value_of("ChannelStatus", "Ch0_StopReason", "CONVERGED")
+            bad = {n: [r for r in rs if r["stop_reason"] != conv] for n, rs in rows.items()}
+            if not any(bad.values()):
+                return rows
+            for n, rs in bad.items():
+                if rs:
+                    self.recoveries += 1
+                    self.c.command(n, "CLEAR_FAULT")
+                    self.c.command(n, "START")
+            time.sleep(0.3)
+        raise TimeoutError(f"not converged within {timeout} s (restarts {self.restarts}, "
+                           f"recoveries {self.recoveries})")

@@ -1,0 +1,113 @@
+"""End to end with the firmware node (remnant-node) and the plant over the real vcan:
+convergence of one and of 256 channels with every law, two nodes on one bus, and runs that
+survive a restart of the node or of the plant."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import helpers as h
+from remnant import shapes
+
+pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
+                                reason=f"{h.node_binary()} not built (scripts/setup)")
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory):
+    return h.build_table(tmp_path_factory.mktemp("table") / "table.bin")
+
+
+@pytest.fixture
+def procs():
+    started = []
+    yield started
+    for p in reversed(started):
+        p.stop()
+
+
+def converged_all(rows, p):
+    conv = p.value_of("ChannelStatus", "Ch0_StopReason", "CONVERGED")
+    return all(r["stop_reason"] == conv for r in rows) and all(abs(r["error"]) <= 1e-3 + 2 ** -20 for r in rows)
+
+
+def test_one_channel_converges(vcan, tmp_path, table, procs):
+    procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=1))
+    procs.append(h.start_node(vcan, tmp_path / "node.log", node=0, channels=1, amplifiers=1, table=table))
+    sup = h.Supervisor(vcan, [0], {0: np.array([0.12])})
+    try:
+        rows = sup.run(30)[0]
+    finally:
+        sup.close()
+    assert len(rows) == 1 and converged_all(rows, sup.p), rows
+    assert 1 <= rows[0]["iteration"] <= 20
+
+
+@pytest.mark.parametrize("law", ["baseline", "newton", "secant", "safe_secant"])
+def test_256_channels_converge_with_every_law(vcan, tmp_path, table, procs, law):
+    procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=256))
+    procs.append(h.start_node(vcan, tmp_path / "node.log", node=0, channels=256, table=table))
+    t = shapes.zernike_map(2, 2, 16, 16, amplitude=0.1, offset=0.1)
+    sup = h.Supervisor(vcan, [0], {0: t}, law=law)
+    try:
+        rows = sup.run(120)[0]
+    finally:
+        sup.close()
+    lawv = {"baseline": 0, "newton": 1, "secant": 2, "safe_secant": 3}[law]
+    assert len(rows) == 256 and converged_all(rows, sup.p)
+    assert all(r["law"] == lawv for r in rows)
+    assert sup.recoveries == 0 and sup.restarts == {0: 0}
+
+
+def test_two_nodes_share_one_bus(vcan, tmp_path, table, procs):
+    procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0, 1), channels=64))
+    for n in (0, 1):
+        procs.append(h.start_node(vcan, tmp_path / f"node{n}.log", node=n, channels=64, table=table))
+    targets = {0: shapes.zernike_map(1, 1, 8, 8, amplitude=0.1, offset=0.1),
+               1: shapes.zernike_map(2, 0, 8, 8, amplitude=0.1, offset=-0.1)}
+    sup = h.Supervisor(vcan, [0, 1], targets)
+    try:
+        rows = sup.run(90)
+    finally:
+        sup.close()
+    for n in (0, 1):
+        assert len(rows[n]) == 64 and converged_all(rows[n], sup.p)
+        achieved = np.array([targets[n][r["channel"]] + r["error"] for r in rows[n]])
+        assert np.allclose(achieved, targets[n], atol=1.01e-3)
+
+
+@pytest.mark.parametrize("who", ["node", "plant"])
+def test_run_survives_a_restart(vcan, tmp_path, table, procs, who):
+    plant = h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=256)
+    node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=256, table=table,
+                        amplifiers=4)
+    procs += [plant, node]
+    t = shapes.zernike_map(3, 1, 16, 16, amplitude=0.1, offset=0.1)
+    sup = h.Supervisor(vcan, [0], {0: t}, law="secant")
+    restarted = []
+
+    def on_tick(elapsed):
+        if restarted or elapsed < 0.5:
+            return
+        if who == "node":
+            node.kill()  # SIGKILL: no ramp-down, no goodbye
+            procs.append(h.start_node(vcan, tmp_path / "node2.log", node=0, channels=256,
+                                      table=table, amplifiers=4))
+        else:
+            plant.kill()
+            time.sleep(0.3)
+            procs.append(h.start_plant(vcan, tmp_path / "plant2.log", nodes=(0,), channels=256))
+        restarted.append(elapsed)
+
+    try:
+        rows = sup.run(180, on_tick=on_tick)[0]
+    finally:
+        sup.close()
+    assert restarted
+    assert len(rows) == 256 and converged_all(rows, sup.p)
+    if who == "node":
+        assert sup.restarts[0] == 1
+    else:
+        assert sup.recoveries >= 1
