@@ -1,7 +1,13 @@
 # Firmware benchmarks: programs that print figures (not timed tests).
+#   convergence       the fixed-point core on the paper plant (the main job prints it)
+#   accuracy          fixed-point model vs double reference, RAM per channel, table bytes
+#   callgrind_driver  workload for callgrind.sh (instructions per call)
 if(NOT TARGET rm_test_support)
   return()
 endif()
-add_executable(convergence convergence.c)
-target_link_libraries(convergence PRIVATE rm_test_support)
-set_target_properties(convergence PROPERTIES LINKER_LANGUAGE CXX)
+foreach(b convergence accuracy callgrind_driver)
+  add_executable(${b} ${b}.c)
+  target_link_libraries(${b} PRIVATE rm_test_support)
+  target_compile_options(${b} PRIVATE -Wall -Wextra -Werror)
+  set_target_properties(${b} PROPERTIES LINKER_LANGUAGE CXX)
+endforeach()

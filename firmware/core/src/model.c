@@ -75,18 +75,13 @@ static int64_t everett_dpos(const rm_table_t *t, int32_t pa, int32_t pb, int sel
 {
     unsigned I, J;
     int32_t fa, fb;
+    if (pa < pb || pb == LAST_POS) {
+        return 0; /* outside the triangle / beta at the last node: nothing above it */
+    }
+    /* split() puts a node k < n-1 at the start of cell k (fraction 0): the right-sided
+     * derivative; the last node gets the last cell (fraction 1): the left-sided one. */
     split(pa, &I, &fa);
     split(pb, &J, &fb);
-    if (fa == POS_ONE && pa < LAST_POS) {
-        I++;
-        fa = 0;
-    }
-    if (fb == POS_ONE) {
-        return 0; /* beta at the last node: nothing above it */
-    }
-    if (pa < pb) {
-        return 0;
-    }
     if (I == J) {
         const int64_t d = rm_table_at(t, I + 1U, I);
         const int64_t dp = (int64_t)fa - fb; /* Q16 */
@@ -276,8 +271,25 @@ int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope
     }
     const rm_table_t *t = m->table;
     const int32_t pa = pos_of(t, A), pz = pos_of(t, 0);
+    unsigned I, Z;
+    int32_t fa, fz;
+    split(pa, &I, &fa);
+    split(pz, &Z, &fz);
     int64_t d; /* Q1.30 per cell */
-    if (reset_sign < 0) {
+    if (reset_sign < 0 && I > Z) {
+        /* fast path: 2 * (dE/dalpha(A, -A_max) - dE/dalpha(A, 0)); the diagonal terms cancel */
+        const int64_t c0 = (int64_t)rm_table_at(t, I + 1U, 0U) - rm_table_at(t, I, 0U);
+        const int64_t cz = ((int64_t)rm_table_at(t, I + 1U, Z) - rm_table_at(t, I, Z)) * (POS_ONE - fz) +
+                           ((int64_t)rm_table_at(t, I + 1U, Z + 1U) - rm_table_at(t, I, Z + 1U)) * fz;
+        d = 2 * rm_shr_round64((c0 << 16) - cz, 16);
+    } else if (reset_sign > 0 && Z > I && fa != POS_ONE) {
+        /* fast path: 2 * (dE/dbeta(0, A) - dE/dbeta(A_max, A)) */
+        const unsigned L = RM_MODEL_LEVELS - 1U;
+        const int64_t cz = ((int64_t)rm_table_at(t, Z, I + 1U) - rm_table_at(t, Z, I)) * (POS_ONE - fz) +
+                           ((int64_t)rm_table_at(t, Z + 1U, I + 1U) - rm_table_at(t, Z + 1U, I)) * fz;
+        const int64_t cl = (int64_t)rm_table_at(t, L, I + 1U) - rm_table_at(t, L, I);
+        d = 2 * rm_shr_round64(cz - (cl << 16), 16);
+    } else if (reset_sign < 0) {
         d = 2 * (everett_dpos(t, pa, 0, 0) - everett_dpos(t, pa, pz, 0));
     } else {
         d = 2 * (everett_dpos(t, pz, pa, 1) - everett_dpos(t, LAST_POS, pa, 1));

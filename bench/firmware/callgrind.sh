@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Instructions per call of the firmware core's hot paths, counted by valgrind's callgrind
+# (instruction counts are exact and reproducible; no timing). Usage:
+#   bench/firmware/callgrind.sh [BUILD_DIR]      (default: build)
+# Each figure = instructions collected inside the function (inclusive of its callees, via
+# --toggle-collect) divided by its number of calls in the driver's workload.
+set -euo pipefail
+BUILD=${1:-build}
+DRV="$BUILD/bench/firmware/callgrind_driver"
+[ -x "$DRV" ] || { echo "missing $DRV (build the 'callgrind_driver' target)" >&2; exit 1; }
+command -v valgrind >/dev/null || { echo "valgrind not installed" >&2; exit 1; }
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+
+# count FUNC MODE...: prints "instructions calls"
+count() {
+    local func=$1; shift
+    local out="$TMP/cg.out"
+    local calls
+    calls=$(valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect="$func" "$DRV" "$@" 2>/dev/null \
+            | awk '/^calls/ {print $2}')
+    local ir
+    ir=$(awk '/^summary:/ {print $2}' "$out")
+    echo "$ir $calls"
+}
+
+per_call() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.1f", a / b }'; }
+
+echo "remnant firmware core: instructions per call (valgrind --tool=callgrind, RM_MODEL_LEVELS=64, gcc $(gcc -dumpversion), $(grep -m1 CMAKE_BUILD_TYPE:STRING "$BUILD/CMakeCache.txt" | cut -d= -f2) build)"
+echo
+echo "| operation                                         | instructions | calls  | per call | goal  |"
+echo "|---------------------------------------------------|--------------|--------|----------|-------|"
+read -r ir calls < <(count rm_model_apply segment)
+printf "| %-49s | %12s | %6s | %8s | %5s |\n" "segment update (rm_model_apply, per channel)" "$ir" "$calls" "$(per_call "$ir" "$calls")" "500"
+names=("baseline" "Newton (model slope)" "paper secant" "safe secant (default)")
+for law in 0 1 2 3; do
+    read -r ir calls < <(count rm_law_update law $law)
+    printf "| %-49s | %12s | %6s | %8s | %5s |\n" "law step rm_law_update: ${names[$law]}" "$ir" "$calls" "$(per_call "$ir" "$calls")" "300"
+done
+read -r ir calls < <(count rm_law_begin law 3)
+printf "| %-49s | %12s | %6s | %8s | %5s |\n" "safe secant seed rm_law_begin (rho^-1 bisection)" "$ir" "$((calls > 0 ? 400 : 0))" "$(per_call "$ir" 400)" "-"
+out="$TMP/tick.out"
+line=$(valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect=rm_core_tick "$DRV" tick 2>/dev/null | awk '/^calls/')
+ticks=$(echo "$line" | awk '{print $2}'); segs=$(echo "$line" | awk '{print $4}')
+ir=$(awk '/^summary:/ {print $2}' "$out")
+printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, 256 ch / 16 amps, per segment out" "$ir" "$segs" "$(per_call "$ir" "$segs")" "-"
+printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, per tick (scans all 256 channels)" "$ir" "$ticks" "$(per_call "$ir" "$ticks")" "-"
