@@ -8,6 +8,7 @@
 #include <random>
 
 #include "remnant/sim/fast_preisach.hpp"
+#include "remnant/sim/remnant_curve.hpp"
 #include "remnant/sim/weights.hpp"
 
 using remnant::sim::FastPreisach;
@@ -99,6 +100,10 @@ void rs_plant_set_negative_saturation(rs_plant *p) {
     if (p) p->op.set_negative_saturation();
 }
 
+void rs_plant_set_positive_saturation(rs_plant *p) {
+    if (p) p->op.set_positive_saturation();
+}
+
 int rs_plant_set_random_interface(rs_plant *p, uint64_t seed, int depth) {
     if (!p || depth < 0) return kBadArgument;
     try {
@@ -129,6 +134,36 @@ double rs_plant_remnant(const rs_plant *p, double A, int reset_sign) {
         return p->op.rho(A, reset_sign);
     } catch (...) {
         return kNaN;
+    }
+}
+
+double rs_plant_slope(const rs_plant *p, double A, int reset_sign) {
+    if (!p || std::isnan(A) || reset_sign < -1 || reset_sign > 1) return kNaN;
+    try {
+        return p->op.drho(A, reset_sign);
+    } catch (...) {
+        return kNaN;
+    }
+}
+
+double rs_plant_rho_inv(const rs_plant *p, double y, int reset_sign) {
+    if (!p || std::isnan(y) || reset_sign < -1 || reset_sign > 1) return kNaN;
+    try {
+        return p->op.rho_inv(y, reset_sign);
+    } catch (...) {
+        return kNaN;
+    }
+}
+
+int rs_plant_reachable_levels(const rs_plant *p, int reset_sign, double *out, int cap) {
+    if (!p || cap < 0 || (cap > 0 && !out) || reset_sign < -1 || reset_sign > 1) return kBadArgument;
+    try {
+        const std::vector<double> levels = remnant::sim::reachable_levels(p->op, reset_sign);
+        const int count = static_cast<int>(levels.size());
+        for (int k = 0; k < count && k < cap; ++k) out[k] = levels[k];
+        return count;
+    } catch (...) {
+        return kBadArgument;
     }
 }
 

@@ -37,6 +37,7 @@ void rs_plant_set_noise(rs_plant *p, double sigma, uint64_t seed);
 /* Interfaces: negative saturation (all relays -1), or a random one from a seeded random
  * history of `depth` decreasing alternating extrema. */
 void rs_plant_set_negative_saturation(rs_plant *p);
+void rs_plant_set_positive_saturation(rs_plant *p);
 int rs_plant_set_random_interface(rs_plant *p, uint64_t seed, int depth);
 
 /* Apply one input value (a monotone ramp to u is the same, the operator being rate
@@ -48,6 +49,15 @@ double rs_plant_measure(rs_plant *p);
 /* Remnant curve for the current interface: reset to reset_sign * a_max, pulse to A, back
  * to 0; the state is not changed. */
 double rs_plant_remnant(const rs_plant *p, double A, int reset_sign);
+/* Its upper-right slope d rho / dA in 1/V, from the weights (sim/README.md; at A = 0 on the side
+ * the pulse of reset_sign moves into), gain included. NaN on bad arguments. */
+double rs_plant_slope(const rs_plant *p, double A, int reset_sign);
+/* The amplitude (V) whose remnant reaches y: the smallest |A| on the reachable side
+ * ([0, a_max] for reset_sign = -1, [-a_max, 0] for +1), clamped to it. NaN on bad arguments. */
+double rs_plant_rho_inv(const rs_plant *p, double y, int reset_sign);
+/* The distinct remnant levels reachable after the reset (ascending): writes min(count, cap) of
+ * them to out and returns count (call with cap = 0 to size out), or a negative error. */
+int rs_plant_reachable_levels(const rs_plant *p, int reset_sign, double *out, int cap);
 
 #ifdef __cplusplus
 }

@@ -40,6 +40,10 @@ static void null_handle_is_an_error_not_a_crash(void **state) {
     assert_true(isnan(rs_plant_measure(NULL)));
     assert_true(isnan(rs_plant_remnant(NULL, 1.0, -1)));
     assert_true(rs_plant_set_random_interface(NULL, 1, 3) < 0);
+    assert_true(isnan(rs_plant_slope(NULL, 1.0, -1)));
+    assert_true(isnan(rs_plant_rho_inv(NULL, 0.0, -1)));
+    assert_true(rs_plant_reachable_levels(NULL, -1, out, 4) < 0);
+    rs_plant_set_positive_saturation(NULL);
     rs_plant_set_gain(NULL, 2.0);
     rs_plant_set_noise(NULL, 0.1, 1);
     rs_plant_set_negative_saturation(NULL);
@@ -102,6 +106,33 @@ static void saturation_and_apply(void **state) {
     rs_plant_free(p);
 }
 
+static void slope_inverse_and_levels(void **state) {
+    (void)state;
+    rs_plant *p = rs_plant_new_uniform(N, A_MAX, 0);
+    /* uniform, centres: slope = 2 * (N/2 relays of 1/(N(N+1)/2)) / h on [0, a_max], h = 2 a_max / N */
+    const double h = 2 * A_MAX / N;
+    const double slope = 2.0 * (N / 2) / (N * (N + 1) / 2.0) / h;
+    assert_true(fabs(rs_plant_slope(p, 123.0, -1) - slope) < 1e-12);
+    assert_true(fabs(rs_plant_slope(p, 0.0, 1) - slope) < 1e-12);
+    /* a whole cell: the remnant rises by h * slope across one threshold */
+    assert_true(fabs(rs_plant_remnant(p, 3 * h, -1) - rs_plant_remnant(p, 2 * h, -1) - h * slope) < 1e-12);
+    const double A = 217.0, y = rs_plant_remnant(p, A, -1), Ai = rs_plant_rho_inv(p, y, -1);
+    assert_true(Ai <= A && A - Ai <= h);
+    assert_true(rs_plant_remnant(p, Ai, -1) == y);
+    assert_true(rs_plant_rho_inv(p, 5.0, -1) == A_MAX);
+    assert_true(rs_plant_rho_inv(p, -5.0, 1) == -A_MAX);
+    assert_true(isnan(rs_plant_slope(p, 1.0, 3)));
+    double levels[N + 8];
+    const int count = rs_plant_reachable_levels(p, -1, NULL, 0);
+    assert_int_equal(count, N / 2 + 1);
+    assert_int_equal(rs_plant_reachable_levels(p, -1, levels, N + 8), count);
+    for (int k = 1; k < count; ++k) assert_true(fabs(levels[k] - levels[k - 1] - h * slope) < 1e-12);
+    assert_true(rs_plant_reachable_levels(p, -1, NULL, 3) < 0);
+    rs_plant_set_positive_saturation(p);
+    assert_true(fabs(rs_plant_output(p) - 1.0) < 1e-12);
+    rs_plant_free(p);
+}
+
 static void gain_scales_output_and_remnant(void **state) {
     (void)state;
     rs_plant *p = rs_plant_new_uniform(N, A_MAX, 0);
@@ -160,6 +191,7 @@ int main(void) {
         cmocka_unit_test(weights_round_trip),
         cmocka_unit_test(remnant_is_monotone_and_leaves_the_state),
         cmocka_unit_test(saturation_and_apply),
+        cmocka_unit_test(slope_inverse_and_levels),
         cmocka_unit_test(gain_scales_output_and_remnant),
         cmocka_unit_test(noise_is_seeded),
         cmocka_unit_test(random_interface_is_seeded),
