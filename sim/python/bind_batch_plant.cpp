@@ -96,7 +96,7 @@ void bind_batch_plant(nb::module_ &m) {
         .def_prop_ro("a_max", [](const BatchPlant &p) { return p.grid().a_max(); }, "Half-range (V).")
         .def(
             "apply",
-            [](BatchPlant &p, nb::handle channels_like, nb::handle volts_like) {
+            [](BatchPlant &p, const ArrayLike &channels_like, const ArrayLike &volts_like) {
                 const IndexArray channels = as_indices(channels_like, "channels");
                 const DoubleArray volts = as_doubles(volts_like, "volts");
                 if (channels.size() != volts.size())
@@ -112,7 +112,7 @@ void bind_batch_plant(nb::module_ &m) {
             "changing nothing.")
         .def(
             "measure",
-            [](BatchPlant &p, nb::handle channels_like) {
+            [](BatchPlant &p, const ArrayLike &channels_like) {
                 const std::vector<int32_t> ch = channel_indices(as_indices(channels_like, "channels"));
                 std::vector<double> y(ch.size());
                 p.measure(ch.data(), ch.size(), y.data());

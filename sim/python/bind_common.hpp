@@ -20,6 +20,12 @@ namespace nb = nanobind;
 using DoubleArray = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using IndexArray = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
+// An array-like argument (numpy array, list, tuple), converted by as_doubles / as_indices;
+// shows as numpy.typing.ArrayLike in signatures.
+struct ArrayLike {
+    nb::handle h;
+};
+
 // Hand a vector's buffer to numpy without copying: the capsule owns it.
 template <class T>
 nb::ndarray<nb::numpy, T> to_numpy(std::vector<T> &&values, std::initializer_list<size_t> shape) {
@@ -48,10 +54,23 @@ Array as_array(nb::handle h, const char *dtype, const char *what) {
 }
 inline DoubleArray as_doubles(nb::handle h, const char *what) { return as_array<DoubleArray>(h, "float64", what); }
 inline IndexArray as_indices(nb::handle h, const char *what) { return as_array<IndexArray>(h, "int64", what); }
+inline DoubleArray as_doubles(const ArrayLike &a, const char *what) { return as_doubles(a.h, what); }
+inline IndexArray as_indices(const ArrayLike &a, const char *what) { return as_indices(a.h, what); }
 
 inline std::vector<double> to_vector(const DoubleArray &a) { return std::vector<double>(a.data(), a.data() + a.size()); }
 
 }  // namespace remnant::sim::py
+
+namespace nanobind::detail {
+template <>
+struct type_caster<remnant::sim::py::ArrayLike> {
+    NB_TYPE_CASTER(remnant::sim::py::ArrayLike, const_name("numpy.typing.ArrayLike"))
+    bool from_python(handle src, uint8_t, cleanup_list *) noexcept {
+        value.h = src;
+        return true;
+    }
+};
+}  // namespace nanobind::detail
 
 void bind_weights(nanobind::module_ &m);
 void bind_operators(nanobind::module_ &m);

@@ -17,7 +17,7 @@ template <class Op>
 void def_forc_data(nb::module_ &m) {
     m.def(
         "forc_data",
-        [](const Op &op, nb::handle alphas, nb::handle betas) {
+        [](const Op &op, const ArrayLike &alphas, const ArrayLike &betas) {
             return forc_data(op, to_vector(as_doubles(alphas, "alphas")), to_vector(as_doubles(betas, "betas"))).y;
         },
         nb::arg("op"), nb::arg("alphas"), nb::arg("betas"),
@@ -41,7 +41,7 @@ void bind_identification(nb::module_ &m) {
     def_forc_data<BrutePreisach>(m);
     m.def(
         "fit_weights_nnls",
-        [](nb::handle alphas, nb::handle betas, const Eigen::Ref<const Matrix> &y, int n, double a_max,
+        [](const ArrayLike &alphas, const ArrayLike &betas, const Eigen::Ref<const Matrix> &y, int n, double a_max,
            const std::string &placement) {
             ForcData data{to_vector(as_doubles(alphas, "alphas")), to_vector(as_doubles(betas, "betas")), y};
             return fit_weights_nnls(Grid(n, a_max, parse_thresholds(placement)), data);

@@ -67,7 +67,7 @@ void bind_common_interface(nb::class_<Op> &cls) {
              "same state (rate independence), so a segment is applied as its end value.")
         .def(
             "apply_many",
-            [](Op &op, nb::handle us_like) {
+            [](Op &op, const ArrayLike &us_like) {
                 const DoubleArray us = as_doubles(us_like, "us");
                 std::vector<double> y(us.size());
                 for (size_t k = 0; k < us.size(); ++k) y[k] = op.apply(us.data()[k]);
@@ -93,7 +93,7 @@ void bind_common_interface(nb::class_<Op> &cls) {
              "paper's rho_{L_k}). The state is unchanged.")
         .def(
             "remnant_curve",
-            [](const Op &op, nb::handle As, int reset_sign) {
+            [](const Op &op, const ArrayLike &As, int reset_sign) {
                 return to_numpy(remnant_curve(op, to_vector(as_doubles(As, "As")), reset_sign));
             },
             nb::arg("As"), nb::arg("reset_sign") = -1, "remnant() at each amplitude of As (V); float64 array.")
