@@ -1,6 +1,7 @@
 // The two Preisach operators: FastPreisach (memory stack + shared Everett table) and
 // BrutePreisach (every relay; the oracle). Both get the same Python interface.
 #include <cmath>
+#include <cstdio>
 
 #include "bind_common.hpp"
 #include "remnant/sim/brute_preisach.hpp"
@@ -31,8 +32,15 @@ nb::ndarray<nb::numpy, int32_t> corners_to_numpy(const std::vector<Corner> &corn
 }
 
 template <class Op>
-void bind_common_interface(nb::class_<Op> &cls) {
-    cls.def(
+void bind_common_interface(nb::class_<Op> &cls, const char *name) {
+    cls.def("__repr__",
+            [name](const Op &op) {
+                char buf[160];
+                std::snprintf(buf, sizeof buf, "%s(n=%d, a_max=%g V, thresholds=%s, output=%.6g)", name, op.n(),
+                              op.a_max(), to_string(op.grid().placement()), op.output());
+                return std::string(buf);
+            })
+        .def(
            "__init__",
            [](Op *self, const WeightRef &W, double a_max, const std::string &placement) {
                new (self) Op(W, a_max, parse_thresholds(placement));
@@ -125,7 +133,7 @@ void bind_operators(nb::module_ &m) {
     nb::class_<FastPreisach> fast(m, "FastPreisach",
                                   "Preisach operator as a memory stack of dominant extrema (wiping-out) plus an\n"
                                   "Everett table: O(log depth) per input sample, independent of N.");
-    bind_common_interface(fast);
+    bind_common_interface(fast, "FastPreisach");
     fast.def_prop_ro(
             "stack", [](const FastPreisach &op) { return corners_to_numpy(op.staircase().corners()); }, nb::rv_policy::move,
             "(k, 2) int32 corners (p, q) of the staircase interface: relays i < p, j < q are +1. Corner m\n"
@@ -137,7 +145,7 @@ void bind_operators(nb::module_ &m) {
     nb::class_<BrutePreisach> brute(m, "BrutePreisach",
                                     "Preisach operator as the full relay grid (int8 states): O(N) per input sample.\n"
                                     "The oracle the fast operator is tested against.");
-    bind_common_interface(brute);
+    bind_common_interface(brute, "BrutePreisach");
     brute.def_prop_ro("weights", [](const BrutePreisach &op) { return WeightMatrix(op.weights()); }, nb::rv_policy::move,
                       "(n, n) weights (a copy).");
 }
