@@ -26,7 +26,9 @@ retries.
 """
 from __future__ import annotations
 
+import select
 import signal
+import socket
 import struct
 import sys
 import time
@@ -39,6 +41,8 @@ from remnant.can.codec import Protocol, protocol
 from remnant.can.pacing import BusClock
 
 RAW_SENSOR_LOST = -(1 << 21)
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+_ANC_TS = socket.CMSG_SPACE(16)
 _HDR = struct.Struct("=IBB2x")
 
 
@@ -55,6 +59,7 @@ class PlantStats:
     max_burst: int = 0
     paced_wait_s: float = 0.0
     max_backlog_s: float = 0.0
+    max_rx_lag_s: float = 0.0  # kernel receive timestamp of a burst's first frame -> handling
     started: float = field(default_factory=time.monotonic)
     cpu_started: float = field(default_factory=time.process_time)
 
@@ -347,9 +352,20 @@ class PlantNode:
             wait = min(0.1, t_end - now)
             if due:
                 wait = max(0.0, min(wait, due[0][0] - now))
-            recs = recv_records(sock, wait, max_frames=512)
-            if not recs:
+            r, _, _ = select.select([sock], [], [], wait)
+            if not r:
                 continue
+            try:  # the burst's first frame with its kernel timestamp: how far behind are we?
+                first, anc, _f, _a = sock.recvmsg(CANFD_MTU, _ANC_TS)
+            except (BlockingIOError, InterruptedError):
+                continue
+            for level, typ, cdata in anc:
+                if typ == _SO_TIMESTAMPNS and len(cdata) >= 16:
+                    sec, ns = struct.unpack_from("@qq", cdata)
+                    lag = time.time() - (sec + ns * 1e-9)
+                    if lag > st.max_rx_lag_s:
+                        st.max_rx_lag_s = lag
+            recs = [first] + recv_records(sock, 0.0, max_frames=511)
             now = time.monotonic()
             st.bursts += 1
             st.max_burst = max(st.max_burst, len(recs))

@@ -116,3 +116,21 @@ def test_ramp_time_of_measured_segment(nframes):
     assert len(out) == nframes
     for _cid, _data, ramp in out:
         assert ramp == pytest.approx(250.0 / 100 / 1000)  # 250 V at 100 V/ms = 2.5 ms
+
+
+@pytest.mark.parametrize("nframes", [2, 6, 20])
+def test_two_nodes_interleaved_same_local_channels(nframes):
+    rec = Recorder(512)
+    srv = PlantServer(rec, nodes=[0, 1], channels_per_node=256, proto=P)
+    msgs = []
+    for k in range(nframes):
+        node = k % 2
+        c = k // 2
+        msgs.append(drive_frame(node, k, [(c, 0, -400.0), (c, 0, 0.0), (c, 0, 100.0 * (node + 1)),
+                                          (c, 1, 0.0 + node + 1)]))
+    out = decode_all(run(srv, msgs))
+    assert len(out) == nframes
+    for k, (node, seq, slots) in enumerate(out):
+        assert node == k % 2 and seq == k
+        assert [s["Channel"] for s in slots] == [k // 2]
+        assert slots[0]["Remnant"] == pytest.approx((node + 1) / 1000, abs=2 ** -20)

@@ -69,8 +69,10 @@ class NodeClient:
     def send(self, name: str, node: int, signals: dict, *, scaling: bool = True) -> None:
         send_message(self.bus, self.p.encode(name, node, signals, scaling=scaling), self.tx)
 
-    def frames(self, deadline: float):
-        """Decoded frames until ``deadline`` (monotonic); yields :class:`Decoded`."""
+    def frames(self, deadline: float, names: set[str] | None = None):
+        """Decoded frames until ``deadline`` (monotonic); yields :class:`Decoded`. With ``names``
+        only those messages are decoded (others are skipped by identifier, cheaply)."""
+        bases = None if names is None else {self.p.base(n) for n in names}
         while True:
             if self._pending:
                 msg = self._pending.pop(0)
@@ -83,6 +85,8 @@ class NodeClient:
                     return
             if msg.is_error_frame or msg.is_extended_id:
                 continue
+            if bases is not None and (msg.arbitration_id & 0x7F0) not in bases:
+                continue
             d = self.p.decode(msg, scaling=False)
             if d is not None:
                 yield d
@@ -90,7 +94,8 @@ class NodeClient:
     def _wait_ack(self, node: int, seq: int, opcode: int, timeout: float, what: str,
                   collect: list | None = None) -> Ack:
         deadline = time.monotonic() + timeout
-        for d in self.frames(deadline):
+        names = {"CommandAck", "ChannelStatus"} if collect is not None else {"CommandAck"}
+        for d in self.frames(deadline, names):
             if collect is not None and d.name == "ChannelStatus" and d.node == node:
                 collect.append(d)
             if d.name == "CommandAck" and d.node == node and d.signals["Seq"] == seq \
@@ -165,7 +170,7 @@ class NodeClient:
         while len(statuses) < expected:
             deadline = min(hard, time.monotonic() + timeout)
             before = len(statuses)
-            for d in self.frames(deadline):
+            for d in self.frames(deadline, {"ChannelStatus"}):
                 if d.name == "ChannelStatus" and d.node == node:
                     take(d)
                     if len(statuses) >= expected:
@@ -180,7 +185,7 @@ class NodeClient:
     def heartbeat(self, node: int, timeout: float = 1.0) -> dict:
         """The next Heartbeat of ``node`` (raw signals)."""
         deadline = time.monotonic() + timeout
-        for d in self.frames(deadline):
+        for d in self.frames(deadline, {"Heartbeat"}):
             if d.name == "Heartbeat" and d.node == node:
                 return d.signals
         raise NoAnswer(f"no heartbeat from node {node} on {self.name} within {timeout:g} s")
@@ -191,7 +196,8 @@ class NodeClient:
             sink(d)
 
 
-def operator_filters(proto: Protocol, nodes: Sequence[int]) -> list[dict]:
+def operator_filters(proto: Protocol, nodes: Sequence[int],
+                     kinds: Sequence[str] = ("CommandAck", "ChannelStatus", "NodeError", "Heartbeat")) -> list[dict]:
     """Kernel filters for what the host listens to from ``nodes``."""
     return [{"can_id": proto.frame_id(n_, node), "can_mask": 0x7FF, "extended": False}
-            for n_ in ("CommandAck", "ChannelStatus", "NodeError", "Heartbeat") for node in nodes]
+            for n_ in kinds for node in nodes]

@@ -1,0 +1,131 @@
+"""Full-mirror iteration with the real firmware: 4 remnant-node processes x 256 channels = 1024
+channels and the plant on vcan (run inside tests/e2e/vm/run):
+
+    tests/e2e/vm/run .venv/bin/python bench/host/bench_mirror.py [--iterations 10] [--unpaced]
+
+Every node gets 256 amplifiers (all channels driven at once), slew 65535 V/ms (ramps of a few
+us: the bus, not the amplifiers, sets the pace), tolerance 1 LSB and an iteration cap of N, so
+every channel runs exactly N iterations (reset, pulse, measure each). Time per iteration =
+(time from START until no channel is active) / N, paced to CAN FD 1/5 Mbit/s by the plant
+(the bus time of 4 x (69 drive + 18 measurement) frames is 59 ms; goal <= 100 ms) or unpaced
+(vcan wall time). Also prints the plant's bus load and CPU per frame.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "e2e"))
+import helpers as h  # noqa: E402
+
+from remnant.can.bitlen import frame_seconds  # noqa: E402
+from remnant.can.bus import open_bus  # noqa: E402
+from remnant.can.client import NodeClient, operator_filters  # noqa: E402
+from remnant.can.codec import protocol  # noqa: E402
+from collections import Counter  # noqa: E402
+
+NODES = (0, 1, 2, 3)
+PARAM_TOL, PARAM_MAX_ITER, PARAM_SLEW, PARAM_TIMEOUT_US = 1, 7, 32, 33
+SLEW = int(__import__("os").environ.get("BENCH_SLEW", "65535"))
+
+
+def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: int, amps: int) -> dict:
+    summary = tmp / "plant.json"
+    extra = ["--summary-json", str(summary)] + ([] if paced else ["--unpaced"])
+    procs = [h.start_plant(bus_name, tmp / "plant.log", nodes=NODES, channels=256, extra=extra)]
+    try:
+        table = h.build_table(tmp / "table.bin")
+        for n in NODES:
+            procs.append(h.start_node(bus_name, tmp / f"node{n}.log", node=n, channels=256,
+                                      amplifiers=amps, tick_us=tick_us, table=table))
+        p = protocol()
+        # no ChannelStatus while running (thousands per second): acks and heartbeats only
+        bus = open_bus(bus_name, can_filters=operator_filters(p, NODES, ("CommandAck", "Heartbeat", "NodeError")),
+                       rcvbuf=8 << 20)
+        c = NodeClient(bus, channel_name=bus_name, proto=p, timeout=1.0)
+        try:
+            for n in NODES:
+                if SLEW:
+                    c.command(n, "SET_PARAM", param_id=PARAM_SLEW, value=SLEW)
+                c.command(n, "SET_PARAM", param_id=PARAM_TOL, value=1)
+                # a measurement late by more than 100 ms (CPU-starved VM) must not fault channels
+                c.command(n, "SET_PARAM", param_id=PARAM_TIMEOUT_US, value=2_000_000)
+                c.command(n, "SET_PARAM", param_id=PARAM_MAX_ITER, value=iterations)
+                c.command(n, "SELECT_LAW", law=0)
+                c.command(n, "SET_TARGET_ALL", value=int(0.1 * 2 ** 20))
+            t0 = time.monotonic()
+            for n in NODES:
+                c.command(n, "START")
+            errors = Counter()
+            codes = p.choices("NodeError", "Code")
+            seen_active = set()
+            idle = set()
+            while len(idle) < len(NODES):
+                if time.monotonic() - t0 > 60 + 2 * iterations:
+                    raise TimeoutError("nodes still active")
+                for d in c.frames(time.monotonic() + 0.05):
+                    if d.name == "NodeError":
+                        errors[codes.get(d.signals["Code"], d.signals["Code"])] += 1
+                    if d.name == "Heartbeat":
+                        if d.signals["Active"]:
+                            seen_active.add(d.node)
+                        elif d.node in seen_active or time.monotonic() - t0 > 0.5:
+                            idle.add(d.node)
+            elapsed = time.monotonic() - t0
+        finally:
+            bus.shutdown()
+        bus = open_bus(bus_name, can_filters=operator_filters(p, NODES), rcvbuf=8 << 20)
+        try:
+            c = NodeClient(bus, channel_name=bus_name, proto=p, timeout=1.0)
+            rows = [r for n in NODES for r in c.query(n, 0, 0, timeout=1.0)]
+        finally:
+            bus.shutdown()
+    finally:
+        for pr in reversed(procs):
+            pr.stop()
+    s = json.loads(summary.read_text())
+    names = p.choices("ChannelStatus", "Ch0_StopReason")
+    its = dict(Counter(f"{r['iteration']} it {names.get(r['stop_reason'])}" for r in rows))
+    return {"elapsed_s": elapsed, "per_iteration_ms": 1e3 * elapsed / iterations, "iterations": its,
+            "plant": s, "node_errors": dict(errors)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bus", default="vcan0")
+    ap.add_argument("--iterations", type=int, default=10)
+    ap.add_argument("--tick-us", type=int, default=1000)
+    ap.add_argument("--amplifiers", type=int, default=256, help="amplifiers per node (256)")
+    ap.add_argument("--unpaced", action="store_true", help="only the unpaced run")
+    ap.add_argument("--paced", action="store_true", help="only the paced run")
+    args = ap.parse_args()
+    frame = frame_seconds(64, fd=True, brs=True, bitrate=1e6, data_bitrate=5e6)
+    print(f"bus time of one 1024-channel iteration at CAN FD 1/5 Mbit/s (worst-case stuffing): "
+          f"{(4 * 69 + 4 * 18) * frame * 1e3:.1f} ms (348 frames of {frame * 1e6:.1f} us)")
+    modes = [True, False]
+    if args.unpaced:
+        modes = [False]
+    if args.paced:
+        modes = [True]
+    with tempfile.TemporaryDirectory() as d:
+        for paced in modes:
+            r = run_once(args.bus, Path(d), args.iterations, paced, args.tick_us, args.amplifiers)
+            s = r["plant"]
+            print(f"{'paced 1/5 Mbit/s' if paced else 'unpaced (vcan)'}: 4 nodes x 256 channels, "
+                  f"{args.iterations} iterations in {r['elapsed_s']:.2f} s = "
+                  f"{r['per_iteration_ms']:.1f} ms per full-mirror iteration (resets included; {args.amplifiers} amplifiers per node, "
+                  f"node tick {args.tick_us} us); plant: {s['frames_rx']} rx + {s['frames_tx']} tx "
+                  f"frames, {s['cpu_us_per_frame']:.1f} us CPU/frame, bus load "
+                  f"{s['bus_load_percent']:.1f} %, {s['enobufs_retries']} ENOBUFS retries; "
+                  f"max answer backlog {1e3 * s['max_backlog_s']:.1f} ms, max rx lag "
+                  f"{1e3 * s['max_rx_lag_s']:.1f} ms; channels: {r['iterations']}; "
+                  f"node errors: {r['node_errors'] or 'none'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
