@@ -5,6 +5,7 @@
 #define FL_HAVE_LO 0x02U /* lo is a measured point (below target) */
 #define FL_HAVE_HI 0x04U /* hi is a measured point (above target) */
 #define FL_FLIPPED 0x08U /* SAFE_SECANT already switched to the other reset sign once */
+#define FL_PARK 0x10U    /* the pulse in flight parks at the best amplitude */
 
 void rm_law_params_default(rm_law_params_t *p)
 {
@@ -66,6 +67,10 @@ int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, c
     n.e = 0;
     n.flags = 0;
     n.k = 1;
+    n.best_e = INT32_MAX;
+    n.best_a = 0;
+    n.best_sign = n.reset_sign;
+    n.park_reason = RM_STOP_NONE;
     int32_t a = 0;
     if (law == RM_LAW_SAFE_SECANT) {
         rc = rm_model_rho_inv(m, target, n.reset_sign, &a);
@@ -76,6 +81,7 @@ int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, c
         a = n.reset_sign < 0 ? p->a0 : -p->a0;
     }
     n.a = clamp_side(&n, a_max, a);
+    n.best_a = n.a;
     *s = n;
     if (a_first != NULL) {
         *a_first = n.a;
@@ -99,7 +105,28 @@ static int slope_step(const rm_law_state_t *s, const rm_model_t *m, int64_t *can
     return 0;
 }
 
+static int update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y, rm_law_step_t *out);
+
 int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y, rm_law_step_t *out)
+{
+    const int rc = update(s, p, m, y, out);
+    if (rc == 0 && (out->stop_reason == RM_STOP_ITERATION_CAP || out->stop_reason == RM_STOP_UNREACHABLE) &&
+        (s->flags & FL_PARK) == 0U && (s->best_a != s->a || s->best_sign != s->reset_sign)) {
+        /* park at the best amplitude seen, then report */
+        s->park_reason = out->stop_reason;
+        s->flags |= FL_PARK;
+        s->a = s->best_a;
+        s->reset_sign = s->best_sign;
+        if (s->k < 255U) {
+            s->k++;
+        }
+        out->a_next = s->a;
+        out->stop_reason = RM_STOP_NONE;
+    }
+    return rc;
+}
+
+static int update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y, rm_law_step_t *out)
 {
     if (s == NULL || p == NULL || m == NULL || m->table == NULL || out == NULL || (unsigned)s->law >= RM_LAW_COUNT) {
         return -RM_ERR_INVALID_ARGUMENT;
@@ -111,9 +138,18 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
     out->e = e;
     out->a_next = s->a;
     out->stop_reason = RM_STOP_NONE;
+    if ((s->flags & FL_PARK) != 0U) { /* the parking pulse: report the pending reason */
+        out->stop_reason = s->park_reason;
+        return 0;
+    }
     if (rm_abs32_sat(e) <= p->tol) {
         out->stop_reason = RM_STOP_CONVERGED;
         return 0;
+    }
+    if (rm_abs32_sat(e) < s->best_e) {
+        s->best_e = rm_abs32_sat(e);
+        s->best_a = s->a;
+        s->best_sign = s->reset_sign;
     }
     const int32_t side_lo = s->reset_sign < 0 ? 0 : -a_max;
     const int32_t side_hi = s->reset_sign < 0 ? a_max : 0;
@@ -170,7 +206,7 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
             s->reset_sign = (int8_t)-s->reset_sign;
             s->lo = s->reset_sign < 0 ? 0 : -a_max;
             s->hi = s->reset_sign < 0 ? a_max : 0;
-            s->flags = FL_FLIPPED;
+            s->flags = FL_FLIPPED; /* (best_* survive the switch) */
             int32_t a = 0;
             if (rm_model_rho_inv(m, s->target, s->reset_sign, &a) < 0) {
                 out->stop_reason = RM_STOP_FAULT;

@@ -8,6 +8,7 @@
 #include <stdint.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <cmocka.h>
 
@@ -98,12 +99,23 @@ static void test_stop_reasons(void **st0)
     rm_law_params_default(&p);
     p.max_iter = 100;
     /* target above rho(A_max) = 0.5: the bracket collapses at A_max, then (other reset sign) at
-     * A = 0 -> UNREACHABLE after a few pulses */
+     * A = 0; both give 0.5, the first (A_max, reset -1) was best: one parking pulse there, then
+     * UNREACHABLE */
     rm_law_step_t r = run_on_model(RM_LAW_SAFE_SECANT, &p, 0.8, 1.0, 0, &s, &n);
     assert_int_equal(r.stop_reason, RM_STOP_UNREACHABLE);
-    assert_int_equal(s.a, 0);
-    assert_int_equal(s.reset_sign, 1);
-    assert_true(n <= 4);
+    assert_int_equal(s.a, tab.a_max);
+    assert_int_equal(s.reset_sign, -1);
+    assert_true(n <= 5);
+    /* parking: a staircase-like target between two levels on a coarse plant is left at the better one */
+    {
+        rm_law_params_t q = p;
+        q.max_iter = 4;
+        q.lambda = 2000 * RM_GAIN_ONE; /* overshoots: oscillates */
+        r = run_on_model(RM_LAW_BASELINE, &q, 0.1, 1.0, 0, &s, &n);
+        assert_int_equal(r.stop_reason, RM_STOP_ITERATION_CAP);
+        assert_int_equal(s.a, s.best_a);
+        assert_true(abs(r.e) == s.best_e);
+    }
     /* BASELINE pinned at A_max -> UNREACHABLE */
     r = run_on_model(RM_LAW_BASELINE, &p, 0.8, 1.0, 0, &s, &n);
     assert_int_equal(r.stop_reason, RM_STOP_UNREACHABLE);

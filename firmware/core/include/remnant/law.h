@@ -26,6 +26,10 @@
  * differ between the sides and the model may misjudge the side) or the amplitude is pinned
  * at the end of the side with the error pointing outwards twice (other laws); FAULT on a
  * numerical failure (division by zero in SECANT / NEWTON with a zero model slope).
+ * Parking: when a law stops with ITERATION_CAP or UNREACHABLE and its last pulse was not the
+ * best one seen (smallest |e|), it asks for one more pulse at the best amplitude (and reset
+ * sign), so the mirror is left at the best reachable remnant; the stop reason is reported after
+ * that pulse's measurement (unchanged even if noise puts that one within tol).
  * Hold and re-engage: after CONVERGED the channel holds; a later measurement with
  * |e| > reengage (>= tol) re-engages it (the core does that, see core.h). */
 #ifndef REMNANT_LAW_H
@@ -87,6 +91,10 @@ typedef struct rm_law_state {
     int8_t reset_sign; /* -1 or +1 */
     uint8_t k;       /* pulses applied so far */
     uint8_t flags;   /* internal */
+    int32_t best_a;  /* amplitude with the smallest |e| so far (for parking) */
+    int32_t best_e;  /* its |e| */
+    int8_t best_sign; /* its reset sign */
+    uint8_t park_reason; /* stop reason pending behind the parking pulse */
 } rm_law_state_t;
 
 /* The result of one update. */
