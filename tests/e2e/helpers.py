@@ -253,7 +253,8 @@ class Supervisor:
     CLEAR_FAULT + START when channels faulted (e.g. the plant was away), until every channel of
     every node has converged."""
 
-    def __init__(self, bus_name: str, nodes, targets: dict, law: str = "safe_secant") -> None:
+    def __init__(self, bus_name: str, nodes, targets: dict, law: str = "safe_secant",
+                 measurement_timeout_us: int = 1_000_000) -> None:
         from remnant.can.bus import open_bus
         from remnant.can.client import NodeClient, operator_filters
         from remnant.can.codec import protocol
@@ -268,11 +269,15 @@ class Supervisor:
         self.uptime = {}
         self.restarts = {n: 0 for n in self.nodes}
         self.recoveries = 0
+        # the node's default 100 ms measurement timeout is tight on a loaded 2-core VM
+        self.timeout_us = measurement_timeout_us
 
     def close(self):
         self.bus.shutdown()
 
     def program(self, node):
+        if self.timeout_us:
+            self.c.command(node, "SET_PARAM", param_id=33, value=self.timeout_us)  # TIMEOUT_US
         self.c.command(node, "SELECT_LAW", law=self.law)
         self.c.set_targets(node, list(enumerate(float(v) for v in self.targets[node])))
         self.c.command(node, "START")

@@ -1,0 +1,100 @@
+"""The operator commands and the demo against the real node and plant over vcan, and the log of
+a node run (every frame, compared with an independent raw reader)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+
+import can
+import numpy as np
+import pytest
+
+import helpers as h
+from test_log import RawReader
+
+pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
+                                reason=f"{h.node_binary()} not built (scripts/setup)")
+
+
+def cli(*args, timeout=60):
+    return subprocess.run(h.remnant_cmd() + list(args), capture_output=True, text=True, timeout=timeout)
+
+
+def test_operator_commands_drive_a_node(vcan, tmp_path):
+    with h.start_plant(vcan, tmp_path / "plant.log", nodes=(3,), channels=64), \
+            h.start_node(vcan, tmp_path / "node.log", node=3, channels=64):
+        r = cli("set", "--bus", vcan, "--node", "3", "--param", "33", "--value", "1000000")
+        assert r.returncode == 0, r.stderr
+        r = cli("set", "--bus", vcan, "--node", "3", "--all", "--law", "newton")
+        assert r.returncode == 0, r.stderr
+        r = cli("shape", "--bus", vcan, "--node", "3", "--zernike", "1,1", "--amplitude", "0.1",
+                "--offset", "0.05")
+        assert r.returncode == 0, r.stderr
+        assert "64 targets (8x8)" in r.stdout
+        r = cli("set", "--bus", vcan, "--node", "3", "--channel", "5", "--target", "0.12")
+        assert r.returncode == 0, r.stderr
+        r = cli("start", "--bus", vcan, "--node", "3")
+        assert r.returncode == 0 and "START accepted (64 channels)" in r.stdout, r.stderr
+        deadline = time.monotonic() + 60
+        while True:
+            r = cli("status", "--bus", vcan, "--node", "3", "--json")
+            assert r.returncode == 0, r.stderr
+            rows = [json.loads(line) for line in r.stdout.splitlines()]
+            if all(row["stop_reason"] == 1 for row in rows) or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+        assert len(rows) == 64 and all(row["stop_reason"] == 1 for row in rows), rows
+        assert all(row["law"] == 1 for row in rows)
+        assert abs(rows[5]["error"]) <= 1e-3 + 2 ** -20
+        r = cli("status", "--bus", vcan, "--node", "3", "--channels", "0-3")
+        assert r.returncode == 0 and "CONVERGED" in r.stdout and "4 HOLD" in r.stdout
+        assert cli("stop", "--bus", vcan, "--node", "3").returncode == 0
+        assert cli("abort", "--bus", vcan, "--node", "3").returncode == 0
+
+
+def test_no_answer_from_a_missing_node(vcan):
+    r = cli("start", "--bus", vcan, "--node", "9")
+    assert r.returncode == 2
+    assert f"no answer from node 9 on {vcan} within 0.5 s" in r.stderr
+
+
+def test_log_of_a_node_run_holds_every_frame(vcan, tmp_path):
+    reader = RawReader(vcan)
+    reader.start()
+    lg = h.start_logger(vcan, tmp_path / "run.blf", tmp_path / "log.out")
+    try:
+        with h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=32), \
+                h.start_node(vcan, tmp_path / "node.log", node=0, channels=32):
+            sup = h.Supervisor(vcan, [0], {0: np.full(32, 0.15)})
+            try:
+                sup.run(60)
+            finally:
+                sup.close()
+        time.sleep(0.5)
+    finally:
+        rc = lg.stop()
+        reader.stop = True
+        reader.join(5)
+    assert rc == 0, lg.new_output()
+    logged = [(m.arbitration_id, len(m.data), bytes(m.data), m.bitrate_switch)
+              for m in can.BLFReader(str(tmp_path / "run.blf"))]
+    assert len(logged) > 50
+    assert logged == reader.frames
+    ids = {i & 0x7F0 for i, *_ in logged}
+    assert {0x020, 0x030, 0x040, 0x100, 0x110, 0x200, 0x700} <= ids
+
+
+def test_demo_run(vcan, tmp_path):
+    out = tmp_path / "run"
+    r = cli("run", "--bus", vcan, "-o", str(out), "--timeout", "120", "--plant-arg=--seed=5",
+            timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "256/256 converged" in r.stdout
+    for name in ("target_vs_achieved.png", "error_vs_iteration.png", "summary.json"):
+        assert (out / name).stat().st_size > 1000 or name == "summary.json"
+    s = json.loads((out / "summary.json").read_text())
+    assert s["converged"] == 256 and s["exit_codes"] == {"remnant-node": 0, "plant": 0}
+    # nothing left running
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert "remnant-node --bus" not in ps and "remnant plant" not in ps
