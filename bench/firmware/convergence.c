@@ -16,7 +16,8 @@
 typedef struct row {
     const char *name;
     uint8_t law;
-    double gain;
+    double gain;       /* plant gain */
+    double model_gain; /* firmware model channel gain (0: 1.0) */
     double lambda_frac; /* BASELINE: fraction of lambda_max */
 } row_t;
 
@@ -93,15 +94,17 @@ int main(int argc, char **argv)
     }
     const double lam_max = 2.0 / max_slope;
     const row_t rows[] = {
-        {"safe secant (fixed point, default)", RM_LAW_SAFE_SECANT, 1.0, 0},
-        {"safe secant, plant gain 0.8 (-20 %)", RM_LAW_SAFE_SECANT, 0.8, 0},
-        {"safe secant, plant gain 1.2 (+20 %)", RM_LAW_SAFE_SECANT, 1.2, 0},
-        {"paper secant A0=50 V A1=100 V", RM_LAW_SECANT, 1.0, 0},
-        {"Newton (model slope) A0=50 V", RM_LAW_NEWTON, 1.0, 0},
-        {"Newton, plant gain 1.2", RM_LAW_NEWTON, 1.2, 0},
-        {"baseline lambda=0.10 lambda_max", RM_LAW_BASELINE, 1.0, 0.10},
-        {"baseline lambda=0.25 lambda_max", RM_LAW_BASELINE, 1.0, 0.25},
-        {"baseline lambda=0.45 lambda_max", RM_LAW_BASELINE, 1.0, 0.45},
+        {"safe secant (fixed point, default)", RM_LAW_SAFE_SECANT, 1.0, 0, 0},
+        {"safe secant, plant gain 0.8 (-20 %)", RM_LAW_SAFE_SECANT, 0.8, 0, 0},
+        {"safe secant, plant gain 1.2 (+20 %)", RM_LAW_SAFE_SECANT, 1.2, 0, 0},
+        {"safe secant, model gain 0.8 (-20 %)", RM_LAW_SAFE_SECANT, 1.0, 0.8, 0},
+        {"safe secant, model gain 1.2 (+20 %)", RM_LAW_SAFE_SECANT, 1.0, 1.2, 0},
+        {"paper secant A0=50 V A1=100 V", RM_LAW_SECANT, 1.0, 0, 0},
+        {"Newton (model slope) A0=50 V", RM_LAW_NEWTON, 1.0, 0, 0},
+        {"Newton, plant gain 1.2", RM_LAW_NEWTON, 1.2, 0, 0},
+        {"baseline lambda=0.10 lambda_max", RM_LAW_BASELINE, 1.0, 0, 0.10},
+        {"baseline lambda=0.25 lambda_max", RM_LAW_BASELINE, 1.0, 0, 0.25},
+        {"baseline lambda=0.45 lambda_max", RM_LAW_BASELINE, 1.0, 0, 0.45},
     };
     printf("remnant firmware core: convergence on the %s plant (n = %d, A_max = 400 V), %d targets y_d ~ N(0.1, 0.0878), seed %llu\n",
            weights ? "gaussian" : "uniform", n, samples, (unsigned long long)seed);
@@ -117,6 +120,7 @@ int main(int argc, char **argv)
         for (size_t k = 0; k < sizeof(rows) / sizeof(rows[0]); k++) {
             c.law = rows[k].law;
             c.plant_gain = rows[k].gain;
+            c.model_gain = rows[k].model_gain;
             c.sigma = sigma;
             rm_law_params_default(&c.lp);
             c.lp.tol = ts_qy(tol);
@@ -142,7 +146,9 @@ int main(int argc, char **argv)
     }
     printf("\nmedian/mean/max/min over the converged targets. truly unreachable = failed targets for which no amplitude of\n"
            "the plant (with its gain) gives |rho - y_d| <= tol: the n = 1000 plant's remnant levels are 2/1000 * gain apart,\n"
-           "so with gain 1.2 (spacing 2.4e-3 > 2 tol) about 17 %% of the targets cannot be met within tol = 1e-3.\n");
+           "so with gain 1.2 (spacing 2.4e-3 > 2 tol) about 17 %% of the targets cannot be met within tol = 1e-3.\n"
+           "plant gain g: the sim plant's output is scaled by g (rs_plant_set_gain), the model is the unscaled weights;\n"
+           "model gain g: the plant is the paper's, the firmware model's channel gain is g (same mismatch, seen from the model).\n");
     printf("goal (safe secant with a +-20 %% mismatched model): median <= 2, max <= 4 updates, 0 failures\n");
     return rc;
 }

@@ -374,6 +374,9 @@ int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
         rm_law_params_t lp = c->lp;
         if (c->lambda_frac > 0) lp.lambda = (int32_t)(c->lambda_frac * 2.0 / ts_model_max_slope(&table) * RM_GAIN_ONE + 0.5);
         for (int k = 0; k < nb; k++) {
+            if (c->model_gain > 0 &&
+                rm_core_set_channel_model(&core, (uint16_t)k, NULL, (int32_t)(c->model_gain * RM_GAIN_ONE + 0.5), 0) != 0)
+                return -8;
             core.ch[k].lp = lp;
             rs_plant_set_noise(plants[k], c->sigma, c->seed * 1000003ULL + (uint64_t)(t0 + k));
             rs_plant_set_negative_saturation(plants[k]);

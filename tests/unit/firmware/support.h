@@ -84,6 +84,7 @@ typedef struct ts_campaign {
     int n;              /* plant relays per axis */
     double a_max;
     double plant_gain;  /* plant output gain (model mismatch) */
+    double model_gain;  /* the firmware model's channel gain (0 = 1.0: model = plant weights) */
     double sigma;       /* sensor noise */
     uint64_t seed;
     uint8_t law;

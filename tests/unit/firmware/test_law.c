@@ -200,6 +200,8 @@ static void test_params(void **st0)
 
 static double targets[64];
 
+static double model_gain = 0;
+
 static void campaign(int weights, double gain, double sigma, uint8_t law, double tol, int ntar, ts_result_t *r)
 {
     ts_campaign_t c;
@@ -208,6 +210,7 @@ static void campaign(int weights, double gain, double sigma, uint8_t law, double
     c.n = 1000;
     c.a_max = 400.0;
     c.plant_gain = gain;
+    c.model_gain = model_gain;
     c.sigma = sigma;
     c.seed = 7;
     c.law = law;
@@ -223,9 +226,9 @@ static void campaign(int weights, double gain, double sigma, uint8_t law, double
     c.n_amp = 3;
     assert_int_equal(ts_campaign_run(&c, r), 0);
     assert_true(r->max_abs_v <= RM_VOLTS(400));
-    printf("# law %d %s gain %.1f sigma %g tol %g: conv %d/%d (cap %d unr %d fault %d, truly unreachable %d) "
+    printf("# law %d %s model gain %.1f plant gain %.1f sigma %g tol %g: conv %d/%d (cap %d unr %d fault %d, truly unreachable %d) "
            "updates median %.1f max %d\n",
-           law, weights ? "gaussian" : "uniform", gain, sigma, tol, r->converged, ntar, r->cap, r->unreachable, r->fault,
+           law, weights ? "gaussian" : "uniform", model_gain > 0 ? model_gain : 1.0, gain, sigma, tol, r->converged, ntar, r->cap, r->unreachable, r->fault,
            r->truly_unreachable, r->median, r->max);
 }
 
@@ -252,6 +255,28 @@ static void test_safe_secant_on_plants(void **st0)
             }
         }
     }
+}
+
+/* the same mismatch seen from the model: the paper plant, the firmware model's gain 0.8 / 1.2
+ * (every target reachable): the benchmark goal, median <= 2 and max <= 4 updates, 0 failures */
+static void test_safe_secant_model_mismatch(void **st0)
+{
+    (void)st0;
+    static ts_result_t r;
+    const int nt = 32;
+    ts_gauss_targets(targets, nt, 0.1, 0.0878, 13);
+    const double mg[2] = {0.8, 1.2};
+    for (int g = 0; g < 2; g++) {
+        model_gain = mg[g];
+        campaign(0, 1.0, 0, RM_LAW_SAFE_SECANT, 1e-3, nt, &r);
+        assert_int_equal(r.converged, nt);
+        assert_true(r.median <= 2.0);
+        assert_true(r.max <= 4);
+        campaign(0, 1.0, 1e-3, RM_LAW_SAFE_SECANT, 5e-3, nt, &r);
+        assert_int_equal(r.converged, nt);
+        assert_true(r.max <= 4);
+    }
+    model_gain = 0;
 }
 
 static void test_other_laws_on_plants(void **st0)
@@ -291,7 +316,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_laws_on_model),        cmocka_unit_test(test_stop_reasons),
         cmocka_unit_test(test_mirrored_reset),       cmocka_unit_test(test_params),
-        cmocka_unit_test(test_safe_secant_on_plants), cmocka_unit_test(test_other_laws_on_plants),
+        cmocka_unit_test(test_safe_secant_on_plants), cmocka_unit_test(test_safe_secant_model_mismatch),
+        cmocka_unit_test(test_other_laws_on_plants),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
