@@ -155,6 +155,8 @@ static void apply_target(rm_core_t *c, uint16_t i, int32_t target)
     }
     if (ch->state == RM_STATE_HOLD && ch->stop_reason != RM_STOP_STOPPED) {
         (void)begin(c, i);
+    } else if (ch->state == RM_STATE_RESET && ch->seg == 0U && (ch->flags & FL_AMP) == 0U) {
+        (void)begin(c, i); /* not driven yet: start over with the new target at once */
     } else if (is_active(ch->state)) {
         ch->flags |= FL_RESTART;
     }

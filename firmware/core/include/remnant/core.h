@@ -193,8 +193,10 @@ int rm_core_set_channel_model(rm_core_t *core, uint16_t channel, const rm_table_
 int rm_core_command(rm_core_t *core, const rm_command_t *cmd);
 
 /* Set targets for a list of channels (SetTargets). All entries are validated first; on error
- * nothing changes. Effect per channel: stored; HOLD re-engages; an active channel restarts its
- * law with the new target at its next UPDATE; IDLE / FAULT just store it. */
+ * nothing changes. Effect per channel (only when the target changes): stored; HOLD (unless
+ * STOPPED) re-engages; a channel still waiting for its first amplifier restarts at once; an
+ * active channel restarts its law with the new target at its next UPDATE (the pulse in flight
+ * is finished); IDLE / FAULT / HOLD-STOPPED just store it (START uses it). */
 int rm_core_set_targets(rm_core_t *core, const rm_target_t *targets, size_t count);
 
 /* A measurement of `channel` (Q11.20). In AWAIT_MEASUREMENT: stored, state UPDATE. In HOLD:
