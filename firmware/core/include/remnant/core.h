@@ -20,10 +20,11 @@
  *   AWAIT_MEASUREMENT (until a measurement, or FAULT after timeout_us) -> UPDATE (the law runs
  *   in the next tick) -> RESET (next pulse) | HOLD (stop_reason CONVERGED / ITERATION_CAP /
  *   UNREACHABLE / STOPPED) | FAULT.
- *   HOLD: a measurement with |y - y_d| > reengage, a new target, or START re-engages (RESET).
+ *   HOLD: after CONVERGED a measurement with |y - y_d| > max(reengage, tol) re-engages (RESET);
+ *   a new target re-engages any HOLD except STOPPED; START re-engages every HOLD.
  *   STOP: the pulse in progress is finished (and measured), then HOLD / STOPPED; channels not
  *   yet driven go to HOLD at once. ABORT: every channel in range leaves the drive at once with
- *   a ramp to 0 V (emitted by the next tick regardless of the amplifier budget) -> IDLE /
+ *   a ramp to 0 V (emitted first by the next tick, by the amplifier it already holds) -> IDLE /
  *   STOPPED. A measurement equal to RM_SENSOR_LOST faults the channel (ramp to 0 V if needed).
  *   CLEAR_FAULT: FAULT -> IDLE.
  * Drive timing: a segment from v to v' takes ceil(|v' - v| / slew) + settle_us; the next
