@@ -199,21 +199,24 @@ static void test_depth_bound_merge(void **st)
     ts_ref_t r;
     rm_model_init(&m, &tu, RM_GAIN_ONE, 0);
     ts_ref_init(&r, &cu);
-    /* a slowly shrinking oscillation: 40 nested extrema, more than RM_MODEL_DEPTH */
-    double amp = 390.0, seg_at_first_merge = 0;
+    /* a slowly shrinking oscillation: 40 nested extrema, more than RM_MODEL_DEPTH. Before every
+     * reversal that merges, add the documented bound 2 w_max |P - U| |Q - R| of that merge;
+     * uniform density w = 1 / (2 A_max^2). */
+    const double wmax = 1.0 / (2 * 400.0 * 400.0);
+    double amp = 390.0, bound = FW_REF_BOUND;
     for (int k = 0; k < 40; k++) {
         const int32_t q = ts_qv((k % 2) ? amp : -amp);
+        if (m.n == RM_MODEL_DEPTH) {
+            const int n = m.n;
+            const double R = ts_v(m.pts[n - 4]), P = ts_v(m.pts[n - 3]), Q = ts_v(m.pts[n - 2]), U = ts_v(m.pts[n - 1]);
+            bound += 2 * wmax * fabs(P - U) * fabs(Q - R);
+        }
         rm_model_apply(&m, q);
         ts_ref_apply(&r, ts_v(q));
-        if (m.merges == 1 && seg_at_first_merge == 0) seg_at_first_merge = 2 * amp;
         amp *= 0.9;
         assert_true(m.n <= RM_MODEL_DEPTH);
     }
     assert_true(m.merges > 0);
-    /* error of all merges: each at most 2 w_max * (span)^2 with span <= the segment length when
-     * merging began; uniform density w = 1 / (2 A_max^2) */
-    const double wmax = 1.0 / (2 * 400.0 * 400.0);
-    const double bound = m.merges * 2 * wmax * seg_at_first_merge * seg_at_first_merge + FW_REF_BOUND;
     const double e = fabs(fw_out(&m) - ts_ref_output(&r));
     printf("# merges %u: |err| = %.3g (bound %.3g)\n", m.merges, e, bound);
     assert_true(e <= bound);

@@ -9,6 +9,8 @@
 
 #include "support.h"
 
+#define HOST_TOOL_UNIFORM_1000_CRC 0xea6ea6f1U
+
 static _Alignas(8) uint8_t blob[RM_TABLE_BLOB_BYTES + 8];
 static ts_cells_t cells;
 
@@ -130,12 +132,32 @@ static void test_crc(void **st)
     assert_int_equal(rm_crc32(a, (const uint8_t *)"56789", 5), 0xCBF43926U);
 }
 
+/* The paper plant (sim, n = 1000 uniform, centres) through the C test writer gives exactly the
+ * blob `remnant table build --weights uniform --a-max 400` writes (host_tools/remnant/table_blob.py;
+ * tests/python/test_table_blob.py pins the same bytes by SHA-256): same CRC. */
+static void test_same_as_host_tool(void **st)
+{
+    (void)st;
+    static _Alignas(8) uint8_t b[RM_TABLE_BLOB_BYTES];
+    static ts_cells_t c;
+    rs_plant *p = rs_plant_new_uniform(1000, 400.0, 0);
+    assert_non_null(p);
+    ts_cells_from_plant(&c, p);
+    rs_plant_free(p);
+    ts_write_blob(&c, 0, 0, b);
+    const uint32_t crc = (uint32_t)b[60] | ((uint32_t)b[61] << 8) | ((uint32_t)b[62] << 16) | ((uint32_t)b[63] << 24);
+    assert_int_equal(crc, HOST_TOOL_UNIFORM_1000_CRC);
+    rm_table_t t;
+    assert_int_equal(rm_table_from_blob(b, sizeof(b), &t), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_valid, setup),
         cmocka_unit_test_setup(test_bad, setup),
         cmocka_unit_test(test_crc),
+        cmocka_unit_test(test_same_as_host_tool),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

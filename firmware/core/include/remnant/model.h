@@ -18,11 +18,12 @@
  * Output: y = -+E_tot + 2 sum_k (+-) E(segment k); the running output is kept so an input step
  * costs one Everett evaluation (two more per wiped pair).
  * Bound: at most RM_MODEL_DEPTH points (<= RM_MODEL_LEVELS). When a reversal would need one
- * more, the innermost stored pair (p_{last-2}, p_{last-1}) is merged away, exactly as if the
- * input had not travelled beyond p_last; the output error of a merge is the mass of the region
- * swept between p_{last-2} and p_last at a width |p_{last-1} - p_{last-2}|, i.e. at most
- * 2 * w_max * |p_last - p_{last-2}| * |p_{last-1} - p_{last-2}|, and the error is
- * counted in `merges`. The controller's own drive (reset, 0, A, 0) never needs more than
+ * more, the innermost stored pair (P, Q) = (p_{last-2}, p_{last-1}) is merged away, as if the
+ * input had gone from R = p_{last-3} straight to U = p_last without the excursion to P and back
+ * to Q. The output changes by exactly twice the weight mass of the rectangle between U and P
+ * (one axis) and between R and Q (the other), so a merge costs at most
+ *   2 * w_max * |P - U| * |Q - R|            (w_max: the largest cell density),
+ * i.e. it is small when the innermost loops are small; merges are counted in `merges`. The controller's own drive (reset, 0, A, 0) never needs more than
  * 4 points, so it never merges.
  * Reset: a ramp to -A_max (or +A_max) wipes ALL memory in this model, so the remnant curve
  * after a reset does not depend on the interface before it. */
