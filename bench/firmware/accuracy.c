@@ -33,8 +33,8 @@ int main(int argc, char **argv)
     printf("remnant firmware core: fixed-point model vs double reference (%d levels, A_max = 400 V)\n", RM_MODEL_LEVELS);
     printf("%d random histories x %d steps per table (uniform inputs and decaying oscillations); outputs in [-1, 1],\n"
            "full scale = 2 (normalized units)\n\n", histories, steps);
-    printf("| table    | max abs error | mean abs error | max error / full scale | max rho error | merges seen |\n");
-    printf("|----------|---------------|----------------|------------------------|---------------|-------------|\n");
+    printf("| table    | max abs error | mean abs error | max error / full scale | max rho error | histories cut at a merge |\n");
+    printf("|----------|---------------|----------------|------------------------|---------------|--------------------------|\n");
     for (int w = 0; w < 2; w++) {
         if (w == 0) {
             ts_cells_uniform(&cells, 400.0);
@@ -48,7 +48,7 @@ int main(int argc, char **argv)
         if (rm_table_from_blob(blob, sizeof(blob), &t) != 0) return 1;
         double mx = 0, sum = 0;
         long cnt = 0;
-        int merged = 0;
+        int merged = 0; /* histories cut at their first merge */
         for (int h = 0; h < histories; h++) {
             rm_model_t m;
             static ts_ref_t r;
@@ -61,7 +61,7 @@ int main(int argc, char **argv)
                 const int32_t q = ts_qv(u);
                 rm_model_apply(&m, q);
                 ts_ref_apply(&r, ts_v(q));
-                if (m.merges) { merged = 1; break; } /* merged histories are measured separately (test_model) */
+                if (m.merges) { merged++; break; } /* merged histories are measured separately (test_model) */
                 const double e = fabs(ts_y(rm_model_output(&m)) - ts_ref_output(&r) * (double)t.gain / RM_GAIN_ONE);
                 if (e > mx) mx = e;
                 sum += e;
@@ -80,10 +80,11 @@ int main(int argc, char **argv)
                 if (e > rmx) rmx = e;
             }
         }
-        printf("| %-8s | %13.3g | %14.3g | %22.3g | %13.3g | %11s |\n", w ? "gaussian" : "uniform", mx, sum / (double)cnt,
-               mx / 2.0, rmx, merged ? "yes" : "no");
+        printf("| %-8s | %13.3g | %14.3g | %22.3g | %13.3g | %24d |\n", w ? "gaussian" : "uniform", mx, sum / (double)cnt,
+               mx / 2.0, rmx, merged);
     }
-    printf("\ngoal: max error <= 1e-4 of full scale\n\n");
+    printf("\n(a history is compared up to its first merge of the extremum stack, RM_MODEL_DEPTH points; the\n"
+           " merge error has its own exact bound, see model.h and test_model.c)\ngoal: max error <= 1e-4 of full scale\n\n");
     printf("memory (RM_MODEL_LEVELS = %d, RM_MODEL_DEPTH = %d, RM_MAX_CHANNELS = %d):\n", RM_MODEL_LEVELS, RM_MODEL_DEPTH,
            RM_MAX_CHANNELS);
     printf("| item                                   | bytes  |\n|----------------------------------------|--------|\n");
