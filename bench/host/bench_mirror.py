@@ -119,8 +119,10 @@ def main() -> int:
                   f"{args.iterations} iterations in {r['elapsed_s']:.2f} s = "
                   f"{r['per_iteration_ms']:.1f} ms per full-mirror iteration (resets included; {args.amplifiers} amplifiers per node, "
                   f"node tick {args.tick_us} us); plant: {s['frames_rx']} rx + {s['frames_tx']} tx "
-                  f"frames, {s['cpu_us_per_frame']:.1f} us CPU/frame, bus load "
-                  f"{s['bus_load_percent']:.1f} %, {s['enobufs_retries']} ENOBUFS retries; "
+                  f"frames (+ {s['frames_other']} status/other frames accounted), {s['cpu_us_per_frame']:.1f} us CPU/frame, bus load "
+                  f"{s['bus_load_percent']:.1f} %, bus time of all accounted frames "
+                  f"{1e3 * s['bus_busy_s'] / args.iterations:.1f} ms per iteration, "
+                  f"{s['enobufs_retries']} ENOBUFS retries; "
                   f"max answer backlog {1e3 * s['max_backlog_s']:.1f} ms, max rx lag "
                   f"{1e3 * s['max_rx_lag_s']:.1f} ms; channels: {r['iterations']}; "
                   f"node errors: {r['node_errors'] or 'none'}")

@@ -19,6 +19,10 @@ its worst-case length (CAN FD, BRS, e.g. 1/5 Mbit/s); the plant holds each own f
 its end on the emulated bus, so answers never come faster than physical. ``--unpaced`` answers
 at once (vcan speed) but still reports the bus load the traffic would have been.
 
+Every other protocol frame (commands, acks, ChannelStatus, heartbeats) is seen on a second raw
+socket and only accounted for bus time (``--no-account-all`` to skip), so the pacing and the load
+include the node's status traffic.
+
 Hot path: raw ``recv`` of 72-byte records from the python-can socket, drained in bursts; the
 DriveSegments layout compiled from the DBC (:class:`~remnant.can.codec.FastLayout`, checked
 against cantools by the unit tests); numpy batch decode for bursts; raw ``send`` with ENOBUFS
@@ -59,6 +63,7 @@ class PlantStats:
     max_burst: int = 0
     paced_wait_s: float = 0.0
     max_backlog_s: float = 0.0
+    frames_other: int = 0  # other protocol frames seen (accounted for bus time only)
     max_rx_lag_s: float = 0.0  # kernel receive timestamp of a burst's first frame -> handling
     started: float = field(default_factory=time.monotonic)
     cpu_started: float = field(default_factory=time.process_time)
@@ -311,7 +316,8 @@ class PlantNode:
     """The I/O loop around a :class:`PlantServer` on an open python-can socketcan bus."""
 
     def __init__(self, bus, server: PlantServer, clock: BusClock, *, channel_name: str = "vcan0",
-                 stats_interval: float = 0.0, ramp_delay: bool = True, out=sys.stderr) -> None:
+                 stats_interval: float = 0.0, ramp_delay: bool = True, account_all: bool = True,
+                 out=sys.stderr) -> None:
         self.bus = bus
         self.server = server
         self.clock = clock
@@ -319,6 +325,9 @@ class PlantNode:
         self.tx = RawSender(bus)
         self.stats_interval = stats_interval
         self.ramp_delay = ramp_delay
+        # a second socket sees the rest of the protocol's frames, for the bus-time accounting
+        self.other = self._open_other(channel_name) if account_all else None
+        self._rsocks = [bus.socket] + ([self.other] if self.other is not None else [])
         self.out = out
         self.stop = False
 
@@ -352,9 +361,13 @@ class PlantNode:
             wait = min(0.1, t_end - now)
             if due:
                 wait = max(0.0, min(wait, due[0][0] - now))
-            r, _, _ = select.select([sock], [], [], wait)
+            r, _, _ = select.select(self._rsocks, [], [], wait)
             if not r:
                 continue
+            if self.other is not None and self.other in r:
+                self._account_other()
+                if sock not in r:
+                    continue
             try:  # the burst's first frame with its kernel timestamp: how far behind are we?
                 first, anc, _f, _a = sock.recvmsg(CANFD_MTU, _ANC_TS)
             except (BlockingIOError, InterruptedError):
@@ -389,6 +402,31 @@ class PlantNode:
                 else:
                     self._send(can_id, payload)
         return self.summary()
+
+    def _account_other(self) -> None:
+        """Bus time of the other protocol traffic (commands, acks, status, heartbeats)."""
+        clk, st = self.clock, self.server.stats
+        now = time.monotonic()
+        for rec in recv_records(self.other, 0.0, max_frames=1024):
+            fd = len(rec) == CANFD_MTU
+            cid = int.from_bytes(rec[:4], "little")
+            clk.seen(rec[4], fd=fd, brs=fd and bool(rec[5] & 1), eff=bool(cid & 0x80000000), now=now)
+            st.frames_other += 1
+
+    def _open_other(self, channel: str) -> socket.socket:
+        p = self.server.p
+        bases = [m.frame_id for m in p.db.messages if m.name not in ("DriveSegments", "Measurements")]
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        s.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FD_FRAMES, 1)
+        flt = b"".join(struct.pack("=II", b, 0x7F0 | 0x80000000 | 0x40000000) for b in bases)
+        s.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FILTER, flt)
+        s.bind((channel,))
+        return s
+
+    def close(self) -> None:
+        if self.other is not None:
+            self.other.close()
+            self.other = None
 
     def _send(self, can_id: int, payload: bytes) -> None:
         st, clk = self.server.stats, self.clock

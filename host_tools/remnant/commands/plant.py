@@ -49,6 +49,8 @@ def add_arguments(p):
     p.add_argument("--bitrate", type=float, default=1_000_000, help="nominal bit rate (1e6)")
     p.add_argument("--data-bitrate", type=float, default=5_000_000, help="data bit rate (5e6)")
     p.add_argument("--unpaced", action="store_true", help="answer at vcan speed (no pacing)")
+    p.add_argument("--no-account-all", action="store_true",
+                   help="account only DriveSegments + own frames for bus time (no second socket)")
     p.add_argument("--no-ramp-delay", action="store_true",
                    help="answer measurements at once instead of after the segment's ramp (|dV|/slew)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0: never)")
@@ -83,7 +85,7 @@ def run(args):
     bus = open_bus(args.bus, can_filters=plant_filters(proto, nodes), rcvbuf=4 << 20)
     clock = BusClock(args.bitrate, args.data_bitrate, paced=not args.unpaced)
     node = PlantNode(bus, server, clock, channel_name=args.bus, stats_interval=args.stats_interval,
-                     ramp_delay=not args.no_ramp_delay)
+                     ramp_delay=not args.no_ramp_delay, account_all=not args.no_account_all)
     node.install_signal_handlers()
     pace = "unpaced" if args.unpaced else f"paced {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s"
     print(f"remnant plant ready: {args.bus}, nodes {','.join(map(str, nodes))} x "
@@ -91,6 +93,7 @@ def run(args):
     try:
         summary = node.serve(args.duration)
     finally:
+        node.close()
         bus.shutdown()
     summary.update(nodes=nodes, channels=len(nodes) * args.channels_per_node, paced=not args.unpaced)
     print("plant summary: " + ", ".join(
