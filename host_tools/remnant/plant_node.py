@@ -15,8 +15,9 @@ DriveSegments frame ended on the bus), like a real amplifier and sensor (``--no-
 answers at once).
 
 Pacing: a :class:`~remnant.can.pacing.BusClock` accounts every frame the plant sees and sends at
-its worst-case length (CAN FD, BRS, e.g. 1/5 Mbit/s); the plant holds each own frame back until
-its end on the emulated bus, so answers never come faster than physical. ``--unpaced`` answers
+its worst-case length (CAN FD, BRS, e.g. 1/5 Mbit/s); the plant reserves each own frame's slot
+in order and holds it back until its end on the emulated bus (a due queue: receiving goes on
+meanwhile), so answers never come faster than physical. ``--unpaced`` answers
 at once (vcan speed) but still reports the bus load the traffic would have been.
 
 Every other protocol frame (commands, acks, ChannelStatus, heartbeats) is seen on a second raw
@@ -61,7 +62,6 @@ class PlantStats:
     frames_tx: int = 0
     bursts: int = 0
     max_burst: int = 0
-    paced_wait_s: float = 0.0
     max_backlog_s: float = 0.0
     frames_other: int = 0  # other protocol frames seen (accounted for bus time only)
     max_rx_lag_s: float = 0.0  # kernel receive timestamp of a burst's first frame -> handling
@@ -356,7 +356,8 @@ class PlantNode:
                 next_stats = now + self.stats_interval
             while due and due[0][0] <= now:
                 _, _, can_id, payload = heapq.heappop(due)
-                self._send(can_id, payload)
+                self.tx.send_raw(pack_fd(can_id, payload))
+                st.frames_tx += 1
                 now = time.monotonic()
             wait = min(0.1, t_end - now)
             if due:
@@ -396,11 +397,18 @@ class PlantNode:
             st.frames_bad += int((~ok).sum())
             base = end if clk.paced else now  # the frames arrived at the end of their bus time
             for can_id, payload, ramp in srv.handle(ids[ok], data[ok]):
-                if self.ramp_delay and ramp > 0:
+                # due: after the ramp, then its own slot on the emulated bus (reserved now, in
+                # order); never blocking, so receiving goes on while answers wait
+                ready = base + ramp if self.ramp_delay else now
+                t_done = clk.reserve(len(payload), now=max(ready, time.monotonic()))
+                if t_done - now > st.max_backlog_s:
+                    st.max_backlog_s = t_done - now
+                if clk.paced or ready > now:
                     n_due += 1
-                    heapq.heappush(due, (base + ramp, n_due, can_id, payload))
+                    heapq.heappush(due, (t_done if clk.paced else ready, n_due, can_id, payload))
                 else:
-                    self._send(can_id, payload)
+                    self.tx.send_raw(pack_fd(can_id, payload))
+                    st.frames_tx += 1
         return self.summary()
 
     def _account_other(self) -> None:
@@ -427,17 +435,6 @@ class PlantNode:
         if self.other is not None:
             self.other.close()
             self.other = None
-
-    def _send(self, can_id: int, payload: bytes) -> None:
-        st, clk = self.server.stats, self.clock
-        t_done = clk.reserve(len(payload))
-        backlog = t_done - time.monotonic()
-        if backlog > st.max_backlog_s:
-            st.max_backlog_s = backlog
-        if clk.paced:
-            st.paced_wait_s += clk.wait_until(t_done)
-        self.tx.send_raw(pack_fd(can_id, payload))
-        st.frames_tx += 1
 
     def summary(self) -> dict:
         d = self.server.stats.as_dict()
