@@ -27,6 +27,7 @@ import numpy as np
 from remnant.cli import CliError
 
 ROOT = Path(__file__).resolve().parents[2]
+PARAM_TIMEOUT_US = 33  # SET_PARAM id of the node's measurement timeout (firmware core.h)
 DEFAULT_NODE = Path("build") / "firmware" / "port" / "linux" / "remnant-node"
 
 
@@ -111,6 +112,8 @@ class DemoConfig:
     unpaced: bool = False
     log: bool = False
     quiet: bool = False
+    measurement_timeout_ms: float = 1000.0  # node's MEASUREMENT timeout (its default 100 ms is
+    # tight on a loaded VM); 0 keeps the node's default
 
 
 @dataclass
@@ -215,6 +218,9 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
                 if time.monotonic() > end:
                     raise
         say(f"node {cfg.node}: heartbeat, {hb['Channels']} channels ({binary})")
+        if cfg.measurement_timeout_ms > 0:
+            client.command(cfg.node, "SET_PARAM", param_id=PARAM_TIMEOUT_US,
+                           value=int(cfg.measurement_timeout_ms * 1000))
         client.command(cfg.node, "SELECT_LAW", law=LAWS[cfg.law])
         client.set_targets(cfg.node, list(enumerate(float(v) for v in targets)))
         say(f"targets: Zernike ({n},{m}) amplitude {cfg.amplitude:g} offset {cfg.offset:g} on "

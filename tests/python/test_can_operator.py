@@ -165,3 +165,11 @@ def test_no_answer(capsys):
     finally:
         r.stop_evt.set()
         r.join(2)
+
+
+@pytest.mark.parametrize("cmd", [["plant"], ["log", "-o", "x.blf"], ["status"], ["run"]])
+def test_missing_bus_is_a_clear_error(cmd, capsys):
+    assert main([cmd[0], "--bus", "nosuchcan9", *cmd[1:]]) == 2
+    err = capsys.readouterr().err
+    assert "remnant: error:" in err and "nosuchcan9" in err
+    assert ("does not exist" in err) or ("no SocketCAN" in err)

@@ -59,12 +59,13 @@ def add_arguments(p):
 
 
 def run(args):
-    from remnant.can.bus import open_bus
+    from remnant.can.bus import check_interface, open_bus
     from remnant.can.codec import protocol
     from remnant.can.pacing import BusClock
     from remnant.plant_node import PlantConfig, PlantNode, PlantServer, build_plant, plant_filters
 
     nodes = parse_nodes(args.nodes)
+    check_interface(args.bus)  # before building the plant: a missing bus fails at once
     if not 1 <= args.channels_per_node <= 1024:
         raise CliError("--channels-per-node must be 1..1024")
     cfg = PlantConfig(nodes=nodes, channels_per_node=args.channels_per_node, levels=args.levels,

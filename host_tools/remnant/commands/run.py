@@ -27,6 +27,8 @@ def add_arguments(p):
     p.add_argument("--amplitude", type=float, default=0.1, help="mode amplitude (0.1)")
     p.add_argument("--offset", type=float, default=0.1, help="target offset (0.1)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to converge (120)")
+    p.add_argument("--measurement-timeout-ms", type=float, default=1000.0,
+                   help="node's measurement timeout (1000 ms; 0 = the node's default)")
     p.add_argument("--unpaced", action="store_true", help="plant at vcan speed")
     p.add_argument("--log", action="store_true", help="also log the bus to OUT/run.blf")
     p.add_argument("--plant-arg", action="append", default=[], metavar="ARG",
@@ -40,7 +42,8 @@ def run(args):
                      node_binary=args.node_binary, tick_us=args.tick_us, amplifiers=args.amplifiers,
                      law=args.law, zernike=args.zernike, amplitude=args.amplitude,
                      offset=args.offset, timeout=args.timeout, unpaced=args.unpaced,
-                     log=args.log, plant_args=list(args.plant_arg))
+                     log=args.log, plant_args=list(args.plant_arg),
+                     measurement_timeout_ms=args.measurement_timeout_ms)
     res = run_demo(cfg)
     print_summary(res)
     return 0 if res.converged == len(res.rows) and not res.summary["timed_out"] else 1
