@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -55,14 +56,15 @@ def iteration_bench(bus, tmp: Path, paced: bool, iterations: int) -> dict:
 def throughput_bench(bus, tmp: Path, frames: int, window: int) -> dict:
     summary = tmp / "plant-tp.json"
     with h.start_plant(bus, tmp / "plant-tp.log", nodes=(0,), channels=1024,
-                       extra=["--unpaced", "--summary-json", str(summary)]) as p:
+                       extra=["--unpaced", "--summary-json", str(summary),
+                              *os.environ.get("BENCH_PLANT_EXTRA", "").split()]) as p:
         em = h.NodeEmulator(bus, nodes=(0,), channels=1024)
         drive = em.drive
         seg_id = em.p.frame_id("DriveSegments", 0)
         recs = []
         for k in range(256):
             chans = [(k * 15 + i) % 1024 for i in range(15)]
-            data = drive.pack({"Count": 15, "Seq": k, "Slew": 1000},
+            data = drive.pack({"Count": 15, "Seq": k, "Slew": 65535},  # ramps of us: CPU-bound
                               [(c, 1, (k * 37 + i) % 800000 - 400000) for i, c in enumerate(chans)])
             recs.append(pack_fd(seg_id, data))
         sent = got = 0
