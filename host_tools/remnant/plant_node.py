@@ -467,6 +467,7 @@ class PlantConfig:
     seed: int = 1
     coupling: float = 0.0
     interface_depth: int = 6  # random initial interfaces (0: negative saturation)
+    weights_files: list[str] = field(default_factory=list)  # tables from files (remnant.weights)
     thresholds: str = "centres"
 
 
@@ -499,8 +500,16 @@ def build_plant(cfg: PlantConfig):
     from remnant.shapes import grid_shape
 
     total = len(cfg.nodes) * cfg.channels_per_node
-    tables = [make_weights(cfg.weights, cfg.levels, k, cfg.seed, cfg.a_max)
-              for k in range(max(1, cfg.tables))]
+    if cfg.weights_files:
+        from remnant.weights import load_weights, resample
+
+        tables = []
+        for f in cfg.weights_files:
+            W = load_weights(f)
+            tables.append(W if W.shape[0] == cfg.levels else resample(W, cfg.levels))
+    else:
+        tables = [make_weights(cfg.weights, cfg.levels, k, cfg.seed, cfg.a_max)
+                  for k in range(max(1, cfg.tables))]
     rng = np.random.default_rng(cfg.seed)
     gain = 1.0 + rng.uniform(-cfg.gain_spread, cfg.gain_spread, total)
     offset = rng.uniform(-cfg.offset_spread, cfg.offset_spread, total) if cfg.offset_spread \

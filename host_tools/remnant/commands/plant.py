@@ -37,6 +37,9 @@ def add_arguments(p):
                    help="Preisach grid n (default 2000: remnant steps 1e-3, within the tolerance)")
     p.add_argument("--a-max", type=float, default=400.0, help="saturation amplitude in V (400)")
     p.add_argument("--weights", choices=("uniform", "gaussian"), default="uniform")
+    p.add_argument("--weights-file", action="append", default=[], metavar="PATH",
+                   help="weight matrix (.npy/.csv, remnant.weights) as a table; repeat for several "
+                        "(channel %% K); resampled to --levels")
     p.add_argument("--tables", type=int, default=1, help="number of weight tables (channel %% K)")
     p.add_argument("--gain-spread", type=float, default=0.05, help="per-channel gain 1 +- s (0.05)")
     p.add_argument("--offset-spread", type=float, default=0.0, help="per-channel offset +- s")
@@ -72,7 +75,7 @@ def run(args):
                       a_max=args.a_max, weights=args.weights, tables=args.tables,
                       gain_spread=args.gain_spread, offset_spread=args.offset_spread,
                       noise_sigma=args.noise, seed=args.seed, coupling=args.coupling,
-                      interface_depth=args.interface_depth)
+                      interface_depth=args.interface_depth, weights_files=list(args.weights_file))
     try:
         plant = build_plant(cfg)
     except ImportError as exc:
