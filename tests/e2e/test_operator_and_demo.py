@@ -98,3 +98,29 @@ def test_demo_run(vcan, tmp_path):
     # nothing left running
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert "remnant-node --bus" not in ps and "remnant plant" not in ps
+
+
+def _leftovers() -> list[str]:
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout.splitlines()
+    return [p for p in ps if "remnant-node --bus" in p or "remnant plant" in p or "remnant log" in p]
+
+
+def test_demo_ctrl_c_stops_everything(vcan, tmp_path):
+    import signal
+
+    p = h.Proc("run", h.remnant_cmd() + ["run", "--bus", vcan, "-o", str(tmp_path / "run"),
+                                         "--amplifiers", "1"], tmp_path / "run.log")
+    try:
+        p.wait_for_line("[run] START", 120)
+        time.sleep(0.5)
+        p.p.send_signal(signal.SIGINT)
+        assert p.p.wait(30) == 130, p.new_output()
+    finally:
+        p.stop()
+    assert _leftovers() == []
+
+
+def test_demo_missing_node_binary(vcan, tmp_path):
+    r = cli("run", "--bus", vcan, "-o", str(tmp_path / "run"), "--node-binary", str(tmp_path / "nope"))
+    assert r.returncode == 2 and "node binary not found" in r.stderr
+    assert _leftovers() == []
