@@ -1,5 +1,6 @@
 """Shared arguments and connection of the operator commands (set, start, stop, abort, status,
-shape): ``--bus``, ``--node``, ``--timeout`` and channel selection."""
+shape): ``--bus``, ``--node``, ``--timeout`` and channel selection; :func:`channel_command` is
+the whole of the one-NodeCommand commands (start, stop, abort)."""
 from __future__ import annotations
 
 import argparse
@@ -72,3 +73,21 @@ def connect(args, nodes=None):
         yield NodeClient(bus, channel_name=args.bus, proto=proto, timeout=args.timeout)
     finally:
         bus.shutdown()
+
+
+def channel_command(opcode: str):
+    """``(add_arguments, run)`` of a command that sends the NodeCommand ``opcode`` to the selected
+    channels of a node and prints the ack (``node N: OPCODE accepted (K channels)``)."""
+
+    def add_arguments(p: argparse.ArgumentParser) -> None:
+        add_bus_args(p)
+        add_channel_args(p)
+
+    def run(args) -> int:
+        first, count = channel_range(args)
+        with connect(args) as c:
+            ack = c.command(args.node, opcode, channel_first=first, channel_count=count)
+        print(f"node {args.node}: {opcode} accepted ({ack.detail} channels)")
+        return 0
+
+    return add_arguments, run
