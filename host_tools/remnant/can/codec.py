@@ -152,8 +152,8 @@ class FastLayout:
         return self.slot_specs[0][self.slot_fields.index(field)].scale
 
     # -------------------------------------------------------------- raw integers
-    def unpack_header(self, data: bytes) -> dict[str, int]:
-        x = int.from_bytes(data, "little")
+    def _header_of(self, x: int) -> dict[str, int]:
+        """Raw header values of the frame whose bytes are the little-endian integer ``x``."""
         out = {}
         for name, start, mask, length, signed in self._h:
             v = (x >> start) & mask
@@ -162,16 +162,14 @@ class FastLayout:
             out[name] = v
         return out
 
+    def unpack_header(self, data: bytes) -> dict[str, int]:
+        return self._header_of(int.from_bytes(data, "little"))
+
     def unpack(self, data: bytes, count: int | None = None) -> tuple[dict[str, int], list[tuple[int, ...]]]:
         """Raw header values and the raw slot tuples ``0..count-1`` (``count`` = the ``Count``
         header field when not given, clipped to the number of slots)."""
         x = int.from_bytes(data, "little")
-        hdr = {}
-        for name, start, mask, length, signed in self._h:
-            v = (x >> start) & mask
-            if signed and v >> (length - 1):
-                v -= 1 << length
-            hdr[name] = v
+        hdr = self._header_of(x)
         if count is None:
             count = hdr.get("Count", self.n_slots)
         count = max(0, min(count, self.n_slots))
