@@ -46,6 +46,27 @@ def find_node_binary(explicit: str | None) -> Path:
                    "scripts/setup, or pass --node-binary / set $REMNANT_NODE")
 
 
+def signal_group(p: subprocess.Popen, sig: int) -> None:
+    """Send ``sig`` to the process group of ``p`` (started with ``start_new_session``), if any."""
+    try:
+        os.killpg(p.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def stop_group(p: subprocess.Popen, grace: float = 5.0) -> int | None:
+    """SIGTERM the process group of ``p`` while ``p`` runs, SIGKILL after ``grace`` s; the exit
+    code."""
+    if p.poll() is None:
+        signal_group(p, signal.SIGTERM)
+        try:
+            p.wait(grace)
+        except subprocess.TimeoutExpired:
+            signal_group(p, signal.SIGKILL)
+            p.wait(5)
+    return p.returncode
+
+
 class Managed:
     """A child process in its own session, output to a log file; ``stop()`` = SIGTERM, then
     SIGKILL after ``grace`` s."""
@@ -74,19 +95,7 @@ class Managed:
         raise CliError(f"{self.name} not ready within {timeout:g} s: {self.text()[-1500:]}")
 
     def stop(self, grace: float = 5.0) -> int | None:
-        if self.alive():
-            try:
-                os.killpg(self.p.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-            try:
-                self.p.wait(grace)
-            except subprocess.TimeoutExpired:
-                try:
-                    os.killpg(self.p.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                self.p.wait(5)
+        stop_group(self.p, grace)
         if not self._fh.closed:
             self._fh.close()
         return self.p.returncode

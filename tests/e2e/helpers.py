@@ -17,6 +17,8 @@ import sys
 import time
 from pathlib import Path
 
+from remnant.demo import signal_group, stop_group
+
 ROOT = Path(__file__).resolve().parents[2]
 PYTHON = os.environ.get("REMNANT_PYTHON", sys.executable)
 
@@ -86,24 +88,13 @@ class Proc:
 
     def stop(self, grace: float = 5.0) -> int | None:
         """SIGTERM the process (group), SIGKILL after ``grace`` s; returns the exit code."""
-        if self.alive():
-            try:
-                os.killpg(self.p.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-            try:
-                self.p.wait(grace)
-            except subprocess.TimeoutExpired:
-                self.kill()
+        stop_group(self.p, grace)
         self._fh.close() if not self._fh.closed else None
         return self.p.returncode
 
     def kill(self) -> None:
         if self.p.poll() is None:
-            try:
-                os.killpg(self.p.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            signal_group(self.p, signal.SIGKILL)
             self.p.wait(5)
 
     def __enter__(self):
