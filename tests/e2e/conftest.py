@@ -12,9 +12,10 @@ Add further fixtures (e.g. one that starts the firmware node binary) below the
 from __future__ import annotations
 
 import os
-import socket
 
 import pytest
+
+from remnant.can.bus import socketcan_error
 
 # --------------------------------------------------------------------------- SocketCAN
 
@@ -22,17 +23,6 @@ import pytest
 VCAN = os.environ.get("REMNANT_VCAN", "vcan0")
 
 NO_SOCKETCAN = "no SocketCAN here: run through tests/e2e/vm/run"
-
-
-def socketcan_error() -> str | None:
-    """Return why a raw AF_CAN socket cannot be opened here, or None if it can."""
-    if not hasattr(socket, "AF_CAN"):
-        return "this Python has no socket.AF_CAN"
-    try:
-        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
-    except OSError as exc:
-        return str(exc)
-    return None
 
 
 @pytest.fixture(scope="session", autouse=True)
