@@ -41,6 +41,15 @@ class RawReader(threading.Thread):
         self.s.close()
 
 
+def stop_capture(lg, reader: RawReader) -> int | None:
+    """Stop the logger ``lg``, then ``reader`` (so it sees every frame the logger could have
+    seen); the logger's exit code."""
+    rc = lg.stop()
+    reader.stop = True
+    reader.join(5)
+    return rc
+
+
 @pytest.mark.parametrize("suffix", [".blf", ".asc", ".log"])
 def test_log_holds_every_frame(vcan, tmp_path, suffix):
     out = tmp_path / f"run{suffix}"
@@ -65,9 +74,7 @@ def test_log_holds_every_frame(vcan, tmp_path, suffix):
                                        is_fd=True, bitrate_switch=False, data=bytes([i % 256]) * 12))
         time.sleep(0.5)
     finally:
-        rc = lg.stop()
-        reader.stop = True
-        reader.join(5)
+        rc = stop_capture(lg, reader)
     assert rc == 0, lg.new_output()
     assert "kernel drops 0" in lg.new_output()
     logged = [(m.arbitration_id, len(m.data), bytes(m.data), m.bitrate_switch) for m in can.LogReader(str(out))]

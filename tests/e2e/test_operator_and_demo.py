@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import helpers as h
-from test_log import RawReader
+from test_log import RawReader, stop_capture
 
 pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
                                 reason=f"{h.node_binary()} not built (scripts/setup)")
@@ -73,9 +73,7 @@ def test_log_of_a_node_run_holds_every_frame(vcan, tmp_path):
                 sup.close()
         time.sleep(0.5)
     finally:
-        rc = lg.stop()
-        reader.stop = True
-        reader.join(5)
+        rc = stop_capture(lg, reader)
     assert rc == 0, lg.new_output()
     logged = [(m.arbitration_id, len(m.data), bytes(m.data), m.bitrate_switch)
               for m in can.BLFReader(str(tmp_path / "run.blf"))]
