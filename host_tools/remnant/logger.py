@@ -103,8 +103,7 @@ class BusLogger:
             dlc=length, data=cf[8:8 + length], is_rx=True)
 
     def run(self, duration: float = 0.0, count: int = 0, on_ready=None) -> dict:
-        sock, writer, st = self.sock, self.writer, self.stats
-        recvmsg = sock.recvmsg
+        sock, st = self.sock, self.stats
         t_end = time.monotonic() + duration if duration > 0 else float("inf")
         if on_ready:
             on_ready()
@@ -114,23 +113,34 @@ class BusLogger:
                 if left <= 0:
                     break
                 r, _, _ = select.select([sock], [], [], min(left, 0.1))
-                if not r:
-                    continue
-                for _ in range(1024):  # drain
-                    try:
-                        cf, anc, _flags, _addr = recvmsg(CANFD_MTU, _ANC, socket.MSG_DONTWAIT)
-                    except (BlockingIOError, InterruptedError):
-                        break
-                    msg = self._message(cf, anc)
-                    writer(msg)
-                    st.frames += 1
-                    st.fd_frames += msg.is_fd
-                    st.error_frames += msg.is_error_frame
-                    if 0 < count <= st.frames:
-                        break
+                if r:
+                    self._drain(count, limit=1024)
+            if self.stop:
+                # Frames the kernel already queued were on the bus before the stop request:
+                # log them too, so a stop never loses what was received.
+                self._drain(count)
         finally:
             self.close()
         return st.as_dict()
+
+    def _drain(self, count: int, limit: int = 0) -> None:
+        """Write the queued frames without blocking: up to ``limit`` (0 = until the queue is
+        empty) or until ``count`` frames in all."""
+        recvmsg, writer, st = self.sock.recvmsg, self.writer, self.stats
+        n = 0
+        while limit <= 0 or n < limit:
+            try:
+                cf, anc, _flags, _addr = recvmsg(CANFD_MTU, _ANC, socket.MSG_DONTWAIT)
+            except (BlockingIOError, InterruptedError):
+                return
+            msg = self._message(cf, anc)
+            writer(msg)
+            n += 1
+            st.frames += 1
+            st.fd_frames += msg.is_fd
+            st.error_frames += msg.is_error_frame
+            if 0 < count <= st.frames:
+                return
 
     def close(self) -> None:
         if self.writer is not None:

@@ -2,6 +2,8 @@
 the bus carried, compared with a second, independent raw-socket reader."""
 from __future__ import annotations
 
+import os
+import signal
 import socket
 import struct
 import threading
@@ -67,7 +69,7 @@ def test_log_holds_every_frame(vcan, tmp_path, suffix):
                 em.close()
             # plus a burst of mixed traffic: classic frames, FD without BRS, extended IDs
             with can.Bus(interface="socketcan", channel=vcan, fd=True) as b:
-                for i in range(500):
+                for i in range(3000):  # more than one 1024-frame drain burst
                     b.send(can.Message(arbitration_id=0x7A0 + i % 16, is_extended_id=False,
                                        data=i.to_bytes(2, "little") * 4))
                     b.send(can.Message(arbitration_id=0x1ABCDE00 + i, is_extended_id=True,
@@ -94,12 +96,31 @@ def test_rotation(vcan, tmp_path):
                                bitrate_switch=True, data=i.to_bytes(4, "little") * 16))
             if i % 200 == 0:
                 time.sleep(0.01)
-    time.sleep(0.5)
+    time.sleep(0.2)
     assert lg.stop() == 0
     files = sorted(tmp_path.glob("rot*.blf"))
     assert len(files) > 1
     total = sum(1 for f in files for _ in can.BLFReader(str(f)))
     assert total == 3000
+
+
+def test_stop_writes_every_queued_frame(vcan, tmp_path):
+    """Frames queued in the logger's socket when it is told to stop were on the bus: they are
+    written too. The logger is frozen (SIGSTOP) while they arrive, then stopped."""
+    out = tmp_path / "q.log"
+    lg = h.start_logger(vcan, out, tmp_path / "log.out")
+    os.kill(lg.pid, signal.SIGSTOP)
+    try:
+        with can.Bus(interface="socketcan", channel=vcan, fd=True) as b:
+            for i in range(3000):  # more than one 1024-frame drain burst
+                b.send(can.Message(arbitration_id=0x124, is_extended_id=False, is_fd=True,
+                                   bitrate_switch=True, data=i.to_bytes(4, "little") * 16))
+        os.kill(lg.pid, signal.SIGTERM)
+    finally:
+        os.kill(lg.pid, signal.SIGCONT)
+    assert lg.p.wait(timeout=20) == 0, lg.new_output()
+    frames = list(can.LogReader(str(out)))
+    assert [int.from_bytes(m.data[:4], "little") for m in frames] == list(range(3000))
 
 
 def test_unknown_suffix(tmp_path):
