@@ -65,7 +65,7 @@ int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us)
 
 int rm_can_stopped(const rm_can_glue_t *g)
 {
-    if (g == NULL || !g->shutting_down || g->q_len != 0U || g->seg_pos < g->seg_len ||
+    if (g == NULL || !g->shutting_down || g->q_len != 0U || g->seg_len != 0U ||
         !g->core_idle) {
         return 0;
     }

@@ -3,7 +3,10 @@
 
 #include "glue_internal.h"
 
-_Static_assert(RM_CAN_TXQ_LEN >= 2U && RM_CAN_TXQ_LEN <= 255U, "RM_CAN_TXQ_LEN must be in 2..255");
+_Static_assert(RM_CAN_TXQ_LEN >= RM_CAN_RX_ROOM + 2U && RM_CAN_TXQ_LEN <= 255U,
+               "RM_CAN_TXQ_LEN must be in RM_CAN_RX_ROOM + 2 .. 255");
+_Static_assert(RM_CAN_SEG_BUF >= RM_CAN_SEGS_PER_FRAME && RM_CAN_SEG_BUF <= 0x7FFFU,
+               "RM_CAN_SEG_BUF must be in 15..32767");
 
 int rm_can_q_push(rm_can_glue_t *g, const rm_can_frame_t *f)
 {
@@ -20,6 +23,11 @@ int rm_can_q_push(rm_can_glue_t *g, const rm_can_frame_t *f)
     g->q[tail] = *f;
     g->q_len++;
     return 0;
+}
+
+int rm_can_rx_ready(const rm_can_glue_t *g)
+{
+    return g != NULL && RM_CAN_TXQ_LEN - g->q_len >= RM_CAN_RX_ROOM + 1U; /* + a TX_OVERFLOW report */
 }
 
 int rm_can_q_pop(rm_can_glue_t *g, rm_can_frame_t *out)

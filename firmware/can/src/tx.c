@@ -58,40 +58,146 @@ static uint8_t safety_ramps(rm_can_glue_t *g, const rm_core_t *core)
     return n;
 }
 
+/* Take what the core has due (at most the room left in the buffer: back-pressure). */
+static void refill(rm_can_glue_t *g, rm_core_t *core, uint32_t now)
+{
+    const uint16_t len = g->seg_len;
+    if (len >= RM_CAN_SEG_BUF) {
+        return;
+    }
+    int r = rm_core_tick(core, now, &g->seg[len], (size_t)(RM_CAN_SEG_BUF - len));
+    if (r < 0) {
+        (void)rm_can_q_error(g, r, RM_CAN_NO_CHANNEL, 0U);
+        r = 0;
+    }
+    if (r > (int)(RM_CAN_SEG_BUF - len)) {
+        r = (int)(RM_CAN_SEG_BUF - len);
+    }
+    g->seg_len = (uint16_t)(len + (uint16_t)r);
+    g->core_idle = r == 0 ? 1U : 0U;
+    if (g->seg_len == 0U && g->shutting_down) {
+        g->seg_len = safety_ramps(g, core);
+    }
+}
+
+/* 1: hold back a partial frame of `total` segments (the core had nothing more) for the
+ * segments of a later tick, which fill it: at most RM_CAN_DRIVE_HOLD_US from when the glue first
+ * held it, only while more channels are active than it holds segments (else nothing may come:
+ * a lone channel, the ramps of an abort), never at shutdown. */
+static int drive_hold(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uint16_t total)
+{
+    if (total == 0U || total >= RM_CAN_SEGS_PER_FRAME || g->shutting_down) {
+        return 0;
+    }
+    if (!g->drive_pending) {
+        g->drive_pending = 1U;
+        g->drive_since = now;
+    }
+    if ((uint32_t)(now - g->drive_since) >= RM_CAN_DRIVE_HOLD_US) {
+        return 0;
+    }
+    rm_node_summary_t s;
+    if (rm_core_summary(core, &s) != 0) {
+        return 0;
+    }
+    return s.active > total;
+}
+
+/* Picks the segments of the next frame from seg[0 .. seg_len) into pick[] (buffer indices, in
+ * slot order); returns how many, 0 = hold everything for now.
+ * Every segment shares the slew of seg[0] (a segment with another slew ends the scan). A
+ * Measure = 1 segment is "free" when no earlier segment of its channel is still in the buffer
+ * (else it stays behind that one, in buffer order, like the other segments).
+ *  - 15 free measured segments: a frame of them (a full Measurements answer);
+ *  - fewer, waiting less than RM_CAN_DRIVE_HOLD_US, and 15 others: a frame of others (the
+ *    measured ones wait for more of their kind);
+ *  - else the free measured segments first, then the others in order, up to 15, unless that
+ *    is a partial frame that may wait (drive_hold). */
+static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uint16_t *pick)
+{
+    uint16_t meas[RM_CAN_SEGS_PER_FRAME], oth[RM_CAN_SEGS_PER_FRAME];
+    uint32_t seen[(RM_MAX_CHANNELS + 31) / 32];
+    uint16_t nm = 0, no = 0;
+    const uint16_t slew = g->seg[0].slew;
+
+    memset(seen, 0, sizeof seen);
+    for (uint16_t k = 0; k < g->seg_len; k++) {
+        const rm_segment_t *s = &g->seg[k];
+        if (s->slew != slew) {
+            break; /* one slew per frame: the rest goes in later frames */
+        }
+        const uint16_t c = s->channel < RM_MAX_CHANNELS ? s->channel : 0U;
+        const uint32_t bit = (uint32_t)1U << (c & 31U);
+        const int free_meas = s->measure != 0U && (seen[c >> 5] & bit) == 0U;
+        seen[c >> 5] |= bit;
+        if (free_meas) {
+            if (nm < RM_CAN_SEGS_PER_FRAME) {
+                meas[nm++] = k;
+            }
+        } else if (no < RM_CAN_SEGS_PER_FRAME) {
+            oth[no++] = k;
+        } else if (nm == RM_CAN_SEGS_PER_FRAME) {
+            break; /* both lists full */
+        }
+    }
+    if (nm == RM_CAN_SEGS_PER_FRAME) {
+        memcpy(pick, meas, sizeof meas);
+        g->meas_pending = 0;
+        return (uint8_t)nm;
+    }
+    if (nm > 0U && no == RM_CAN_SEGS_PER_FRAME && !g->shutting_down) {
+        if (!g->meas_pending) {
+            g->meas_pending = 1U;
+            g->meas_since = now;
+        }
+        if ((uint32_t)(now - g->meas_since) < RM_CAN_DRIVE_HOLD_US) {
+            memcpy(pick, oth, sizeof oth);
+            return (uint8_t)no;
+        }
+    }
+    if (drive_hold(g, core, now, (uint16_t)(nm + no))) {
+        return 0;
+    }
+    uint8_t n = 0;
+    for (uint16_t k = 0; k < nm; k++) {
+        pick[n++] = meas[k];
+    }
+    for (uint16_t k = 0; k < no && n < RM_CAN_SEGS_PER_FRAME; k++) {
+        pick[n++] = oth[k];
+    }
+    if (nm > 0U) {
+        g->meas_pending = 0;
+    }
+    return n;
+}
+
 static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)
 {
     struct remnant_can_drive_segments_t d;
     uint16_t ch[RM_CAN_SEGS_PER_FRAME];
     uint8_t me[RM_CAN_SEGS_PER_FRAME];
     int32_t v[RM_CAN_SEGS_PER_FRAME];
+    uint16_t pick[RM_CAN_SEGS_PER_FRAME];
+    uint8_t taken[RM_CAN_SEG_BUF];
     uint8_t n = 0;
 
-    if (g->seg_pos >= g->seg_len) {
-        int r = rm_core_tick(core, now, g->seg, RM_CAN_SEGS_PER_FRAME);
-        if (r < 0) {
-            (void)rm_can_q_error(g, r, RM_CAN_NO_CHANNEL, 0U);
-            r = 0;
-        }
-        g->seg_pos = 0;
-        g->seg_len = (uint8_t)(r > (int)RM_CAN_SEGS_PER_FRAME ? (int)RM_CAN_SEGS_PER_FRAME : r);
-        g->core_idle = g->seg_len == 0U ? 1U : 0U;
-        if (g->seg_len == 0U && g->shutting_down) {
-            g->seg_len = safety_ramps(g, core);
-        }
-        if (g->seg_len == 0U) {
-            return 0;
-        }
+    refill(g, core, now);
+    if (g->seg_len == 0U) {
+        return 0;
     }
+    const uint8_t np = pick_frame(g, core, now, pick);
+    if (np == 0U) {
+        return 0;
+    }
+    g->drive_pending = 0;
     memset(ch, 0, sizeof ch);
     memset(me, 0, sizeof me);
     memset(v, 0, sizeof v);
-    const uint16_t slew = g->seg[g->seg_pos].slew;
-    while (g->seg_pos < g->seg_len && n < RM_CAN_SEGS_PER_FRAME) {
-        const rm_segment_t *s = &g->seg[g->seg_pos];
-        if (s->slew != slew) {
-            break; /* one slew per frame: the rest goes in the next frame */
-        }
-        g->seg_pos++;
+    memset(taken, 0, sizeof taken);
+    const uint16_t slew = g->seg[pick[0]].slew;
+    for (uint8_t k = 0; k < np; k++) {
+        const rm_segment_t *s = &g->seg[pick[k]];
+        taken[pick[k]] = 1U;
         if (s->channel >= g->channels) {
             (void)rm_can_q_error(g, -RM_ERR_BAD_CHANNEL, s->channel, 0U);
             continue; /* never drive a channel that does not exist */
@@ -102,6 +208,17 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
         g->v_last[s->channel] = v[n];
         n++;
     }
+    /* remove the taken segments, keeping the order of the rest */
+    uint16_t w = 0;
+    for (uint16_t k = 0; k < g->seg_len; k++) {
+        if (!taken[k]) {
+            if (w != k) {
+                g->seg[w] = g->seg[k];
+            }
+            w++;
+        }
+    }
+    g->seg_len = w;
     if (n == 0U) {
         return 0;
     }
@@ -131,6 +248,7 @@ static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
         int k = rm_core_pop_status(core, st, RM_CAN_STATUS_PER_FRAME);
         n = k > 0 ? (size_t)k : 0U;
     }
+    g->status_pending = 0; /* what is left waits afresh */
     if (n == 0U) {
         return 0;
     }
@@ -151,10 +269,31 @@ static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
     return 1;
 }
 
-static int status_waiting(const rm_can_glue_t *g, const rm_core_t *core)
+/* A ChannelStatus frame is due: a full one (7 waiting), or the oldest waiting status has
+ * waited RM_CAN_STATUS_HOLD_US (counted from when the glue first saw it), or no channel is
+ * active any more (nothing else will join it), or the node shuts down. */
+static int status_waiting(rm_can_glue_t *g, const rm_core_t *core, uint32_t now)
 {
-    (void)g;
-    return rm_core_dirty_count(core) > 0;
+    const int n = rm_core_dirty_count(core);
+    if (n <= 0) {
+        g->status_pending = 0;
+        return 0;
+    }
+    if (n >= (int)RM_CAN_STATUS_PER_FRAME || g->shutting_down) {
+        return 1;
+    }
+    if (!g->status_pending) {
+        g->status_pending = 1U;
+        g->status_since = now;
+    }
+    if ((uint32_t)(now - g->status_since) >= RM_CAN_STATUS_HOLD_US) {
+        return 1;
+    }
+    rm_node_summary_t s;
+    if (rm_core_summary(core, &s) != 0) {
+        return 1;
+    }
+    return s.active == 0U;
 }
 
 static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)
@@ -175,7 +314,12 @@ static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_fr
         }
         return 1;
     }
-    if (g->prefer_status && status_waiting(g, core) && build_status(g, core, out)) {
+    /* a waiting status the next tick would replace goes first (no iteration is lost) */
+    if (rm_core_status_urgent(core) && build_status(g, core, out)) {
+        g->prefer_status = 0;
+        return 1;
+    }
+    if (g->prefer_status && status_waiting(g, core, now) && build_status(g, core, out)) {
         g->prefer_status = 0;
         return 1;
     }
@@ -183,7 +327,7 @@ static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_fr
         g->prefer_status = 1;
         return 1;
     }
-    if (status_waiting(g, core) && build_status(g, core, out)) {
+    if (status_waiting(g, core, now) && build_status(g, core, out)) {
         g->prefer_status = 0;
         return 1;
     }

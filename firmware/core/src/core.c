@@ -13,13 +13,24 @@ static int time_reached(uint32_t now, uint32_t t) { return (int32_t)(now - t) >=
 
 static void mark(rm_core_t *c, uint16_t ch) { c->dirty[ch >> 5] |= (uint32_t)1U << (ch & 31U); }
 
+static int is_stop_state(uint8_t state)
+{
+    return state == RM_STATE_IDLE || state == RM_STATE_HOLD || state == RM_STATE_FAULT;
+}
+
+/* Status policy: a channel's status is reported (dirty) when it stops (enters IDLE / HOLD /
+ * FAULT, or its stop reason changes there), when an iteration completes (run_update, a
+ * measurement in HOLD) and on QUERY; the intermediate states RESET / PULSE / AWAIT_MEASUREMENT
+ * / UPDATE are not reported by themselves. */
 static void set_state(rm_core_t *c, uint16_t i, uint8_t state, uint8_t stop)
 {
     rm_channel_t *ch = &c->ch[i];
     if (ch->state != state || ch->stop_reason != stop) {
         ch->state = state;
         ch->stop_reason = stop;
-        mark(c, i);
+        if (is_stop_state(state)) {
+            mark(c, i);
+        }
     }
 }
 
@@ -32,7 +43,7 @@ void rm_core_config_default(rm_core_config_t *cfg)
     cfg->channels = RM_MAX_CHANNELS;
     cfg->n_amp = 8;
     cfg->slew = 100;
-    cfg->timeout_us = 100000U;
+    cfg->timeout_us = 1000000U;
     cfg->settle_us = 0U;
 }
 
@@ -117,7 +128,6 @@ static int begin(rm_core_t *c, uint16_t i)
     ch->seg = 0;
     ch->flags &= (uint8_t)~(FL_STOP_REQ | FL_RESTART);
     set_state(c, i, RM_STATE_RESET, RM_STOP_NONE);
-    mark(c, i);
     return 0;
 }
 
@@ -160,7 +170,6 @@ static void apply_target(rm_core_t *c, uint16_t i, int32_t target)
     } else if (is_active(ch->state)) {
         ch->flags |= FL_RESTART;
     }
-    mark(c, i);
 }
 
 static int target_ok(int32_t t) { return t > RM_Y_WIRE_MIN && t <= RM_Y_WIRE_MAX; }
@@ -308,10 +317,7 @@ int rm_core_command(rm_core_t *core, const rm_command_t *cmd)
             return -RM_ERR_BAD_LAW;
         }
         for (uint16_t i = first; i < end; i++) {
-            if (core->ch[i].law != cmd->law) {
-                core->ch[i].law = cmd->law;
-                mark(core, i);
-            }
+            core->ch[i].law = cmd->law; /* reported with the next status (or QUERY) */
         }
         return 0;
     case RM_OP_SET_PARAM: {
@@ -412,6 +418,7 @@ int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, i
         const int32_t e = rm_sub_sat(y, ch->target);
         const int32_t band = ch->lp.reengage > ch->lp.tol ? ch->lp.reengage : ch->lp.tol;
         ch->ls.e = e;
+        mark(core, channel); /* a measurement completed: report the new error */
         if (ch->stop_reason == RM_STOP_CONVERGED && rm_abs32_sat(e) > band) {
             (void)begin(core, channel);
         }
@@ -473,6 +480,7 @@ static void run_update(rm_core_t *c, uint16_t i)
         if (begin(c, i) < 0) {
             fault(c, i);
         }
+        mark(c, i); /* the iteration completed (the law restarts with the new target) */
         return;
     }
     rm_law_step_t st;
@@ -504,7 +512,9 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
         if (ch->flags & FL_RAMP0) {
             ch->flags &= (uint8_t)~FL_RAMP0;
             emit(core, i, now_us, 0, 0, &out[n++]);
-            ch->seg = SEG_DONE;
+            if (!is_active(ch->state)) {
+                ch->seg = SEG_DONE; /* a channel restarted since (START after ABORT) keeps seg 0 */
+            }
         }
     }
     /* 2. per channel, round robin from rr_seg: timeouts, law updates, due segments */
@@ -613,10 +623,36 @@ int rm_core_dirty_count(const rm_core_t *core)
         return -RM_ERR_INVALID_ARGUMENT;
     }
     int n = 0;
-    for (uint16_t i = 0; i < core->cfg.channels; i++) {
-        n += (core->dirty[i >> 5] >> (i & 31U)) & 1U ? 1 : 0;
+    for (size_t w = 0; w < sizeof core->dirty / sizeof core->dirty[0]; w++) {
+        uint32_t x = core->dirty[w]; /* bits of channels >= channels are never set */
+        while (x != 0U) {
+            x &= x - 1U;
+            n++;
+        }
     }
     return n;
+}
+
+int rm_core_status_urgent(const rm_core_t *core)
+{
+    if (core == NULL) {
+        return 0;
+    }
+    for (size_t w = 0; w < sizeof core->dirty / sizeof core->dirty[0]; w++) {
+        uint32_t x = core->dirty[w];
+        while (x != 0U) {
+            const uint32_t low = x & (~x + 1U);
+            unsigned b = 0;
+            while ((low >> b) != 1U) {
+                b++;
+            }
+            if (core->ch[w * 32U + b].state == RM_STATE_UPDATE) {
+                return 1;
+            }
+            x &= x - 1U;
+        }
+    }
+    return 0;
 }
 
 int rm_core_summary(const rm_core_t *core, rm_node_summary_t *out)

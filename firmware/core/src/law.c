@@ -117,9 +117,8 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
         s->flags |= FL_PARK;
         s->a = s->best_a;
         s->reset_sign = s->best_sign;
-        if (s->k < 255U) {
-            s->k++;
-        }
+        /* k is not incremented: the parking pulse is not an iteration of the law, so the
+         * reported count never exceeds max_iter */
         out->a_next = s->a;
         out->stop_reason = RM_STOP_NONE;
     }

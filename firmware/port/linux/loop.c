@@ -32,6 +32,7 @@ uint32_t rm_loop_now_us(void)
 typedef struct loop {
     int ep, can, tick, retry, sig;
     int want_out;        /* EPOLLOUT armed */
+    int rx_off;          /* EPOLLIN off: receive back-pressure */
     int retry_armed;
     int have_pending;
     rm_can_frame_t pending;
@@ -39,20 +40,32 @@ typedef struct loop {
     rm_loop_stats_t *st;
 } loop_t;
 
-static int set_can_events(loop_t *l, int want_out)
+static int app_rx_ready(const loop_t *l)
+{
+    return l->app->rx_ready == NULL || l->app->rx_ready(l->app->ctx);
+}
+
+static int update_can_events(loop_t *l, int want_out, int rx_off)
 {
     struct epoll_event ev;
-    if (l->want_out == want_out) {
+    if (l->want_out == want_out && l->rx_off == rx_off) {
         return 0;
     }
     memset(&ev, 0, sizeof ev);
-    ev.events = EPOLLIN | (want_out ? (uint32_t)EPOLLOUT : 0U);
+    ev.events = (rx_off ? 0U : (uint32_t)EPOLLIN) | (want_out ? (uint32_t)EPOLLOUT : 0U);
     ev.data.u32 = EV_CAN;
     if (epoll_ctl(l->ep, EPOLL_CTL_MOD, l->can, &ev) != 0) {
         return -errno;
     }
     l->want_out = want_out;
+    l->rx_off = rx_off;
     return 0;
+}
+
+/* EPOLLOUT as asked; EPOLLIN only while the application can take a frame. */
+static int set_can_events(loop_t *l, int want_out)
+{
+    return update_can_events(l, want_out, !app_rx_ready(l));
 }
 
 static void arm_retry(loop_t *l)
@@ -206,6 +219,10 @@ int rm_loop_run(int can_fd, uint32_t tick_us, const rm_loop_app_t *app, rm_loop_
                 if (evs[i].events & EPOLLIN) {
                     for (int k = 0; k < MAX_RX_PER_WAKE; k++) {
                         rm_can_frame_t f;
+                        if (!app_rx_ready(&l)) {
+                            stats->rx_deferred++; /* answers first: flush_tx below makes room */
+                            break;
+                        }
                         int r = rm_socketcan_recv(l.can, &f);
                         if (r == 0) {
                             break;
@@ -260,6 +277,9 @@ int rm_loop_run(int can_fd, uint32_t tick_us, const rm_loop_app_t *app, rm_loop_
                 rc = fail(err_msg, err_size, "CAN send", -rc);
                 break;
             }
+        } else if ((rc = set_can_events(&l, l.want_out)) != 0) {
+            rc = fail(err_msg, err_size, "epoll_ctl", -rc); /* receiving paused until the retry */
+            break;
         }
         if (stopping) {
             if (!l.have_pending && app->stopped(app->ctx, now)) {

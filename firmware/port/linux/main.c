@@ -83,11 +83,12 @@ int main(int argc, char **argv)
     if (opts.verbose || r != 0 || stats.stop_timed_out) {
         fprintf(stderr,
                 "remnant-node: rx %llu tx %llu (segments %lu) retries %llu errors %llu ticks %llu "
-                "late %llu dropped %lu\n",
+                "late %llu rx-paused %llu dropped %lu\n",
                 (unsigned long long)stats.rx_frames, (unsigned long long)stats.tx_frames,
                 (unsigned long)g_node.glue.count.tx_segments,
                 (unsigned long long)stats.tx_retries, (unsigned long long)stats.tx_errors,
                 (unsigned long long)stats.ticks, (unsigned long long)stats.late_ticks,
+                (unsigned long long)stats.rx_deferred,
                 (unsigned long)g_node.glue.count.dropped);
     }
     if (r != 0) {

@@ -16,6 +16,12 @@ static void on_rx(void *ctx, uint32_t now_us, const rm_can_frame_t *f)
     (void)rm_can_handle_frame(&n->glue, &n->core, now_us, f->id, f->data, f->len);
 }
 
+static int on_rx_ready(void *ctx)
+{
+    rm_node_t *n = (rm_node_t *)ctx;
+    return rm_can_rx_ready(&n->glue);
+}
+
 static int on_poll_tx(void *ctx, uint32_t now_us, rm_can_frame_t *out)
 {
     rm_node_t *n = (rm_node_t *)ctx;
@@ -41,6 +47,7 @@ rm_loop_app_t rm_node_app(rm_node_t *node)
     app.ctx = node;
     app.tick = on_tick;
     app.rx = on_rx;
+    app.rx_ready = on_rx_ready;
     app.poll_tx = on_poll_tx;
     app.stop = on_stop;
     app.stopped = on_stopped;

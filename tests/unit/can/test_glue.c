@@ -283,7 +283,11 @@ static void test_command_ack_ok(void **state)
     drain(x);
     assert_int_equal(command(x, RM_OP_SELECT_LAW, 42, 2, 4, RM_LAW_SECANT, 0, 0), 0);
     expect_single_ack(x, 42, RM_OP_SELECT_LAW, 0, 4);
-    /* and the law change shows up as ChannelStatus of channels 2..5 */
+    /* the law change alone sends no ChannelStatus (not a stop, not an iteration); QUERY shows
+     * it for channels 2..5 */
+    assert_int_equal(count_of(x, REMNANT_CAN_CHANNEL_STATUS_FRAME_ID), 0);
+    assert_int_equal(command(x, RM_OP_QUERY, 45, 2, 4, 0, 0, 0), 0);
+    expect_single_ack(x, 45, RM_OP_QUERY, 0, 4);
     assert_int_equal(count_of(x, REMNANT_CAN_CHANNEL_STATUS_FRAME_ID), 1);
     struct remnant_can_channel_status_t s;
     const rm_can_frame_t *f = find(x, REMNANT_CAN_CHANNEL_STATUS_FRAME_ID, 0);
@@ -658,7 +662,6 @@ static void test_one_slew_per_frame(void **state)
     const rm_segment_t segs[4] = {{RM_VOLTS(-10), 0, 100, 0}, {RM_VOLTS(-20), 1, 100, 0},
                                   {RM_VOLTS(30), 2, 50, 1}, {RM_VOLTS(0), 3, 50, 0}};
     memcpy(x->glue.seg, segs, sizeof segs);
-    x->glue.seg_pos = 0;
     x->glue.seg_len = 4;
     drain(x);
     assert_int_equal(count_of(x, REMNANT_CAN_DRIVE_SEGMENTS_FRAME_ID), 2);
@@ -675,7 +678,6 @@ static void test_one_slew_per_frame(void **state)
     /* a segment for a channel that does not exist is never sent */
     const rm_segment_t bad[1] = {{RM_VOLTS(5), 200, 100, 0}};
     memcpy(x->glue.seg, bad, sizeof bad);
-    x->glue.seg_pos = 0;
     x->glue.seg_len = 1;
     drain(x);
     assert_int_equal(count_of(x, REMNANT_CAN_DRIVE_SEGMENTS_FRAME_ID), 0);
@@ -704,6 +706,138 @@ static void test_tx_overflow_counted_and_reported(void **state)
     assert_int_equal(count_of(x, REMNANT_CAN_COMMAND_ACK_FRAME_ID), 0);
     assert_int_equal(remnant_can_heartbeat_unpack(&h, find(x, 0x700, 0)->data, 16), 0);
     assert_int_equal(h.frames_dropped, 7);
+}
+
+/* Many channels driven at once (60 channels, 60 amplifiers, fast ramps), a plant that answers
+ * every measured segment with 0 (never converges: iteration cap 3, then a parking pulse):
+ * full DriveSegments frames, the measured segments together (few Measurements answers), each
+ * channel's segments in order and none lost, exactly one status per completed iteration (7 per
+ * frame; none replaced before it was sent), the stop reported, the count within the cap. */
+#define BIG 60U
+static void test_drive_frames_full_measures_grouped(void **state)
+{
+    fixture_t *x = *state;
+    rm_core_config_t cfg;
+    rm_core_config_default(&cfg);
+    cfg.table = &x->table;
+    cfg.channels = BIG;
+    cfg.n_amp = BIG;
+    cfg.slew = 65535;
+    assert_int_equal(rm_core_init(&x->core, &cfg), 0);
+    assert_int_equal(rm_can_glue_init(&x->glue, NODE, BIG, x->now), 0);
+    assert_int_equal(command(x, RM_OP_SET_PARAM, 1, 0, 0, 0, RM_PARAM_MAX_ITER, 3), 0);
+    assert_int_equal(command(x, RM_OP_SET_TARGET_ALL, 2, 0, 0, 0, 0, RM_Y_MICRO(100000)), 0);
+    drain(x);
+    assert_int_equal(command(x, RM_OP_START, 3, 0, 0, 0, 0, 0), 0);
+    size_t drive = 0, with_meas = 0, segs = 0, meas = 0, status_frames = 0, statuses = 0;
+    uint8_t phase[BIG] = {0};
+    uint8_t last_state[BIG] = {0};
+    for (unsigned t = 0; t < 2000U; t++) {
+        x->now += 100U;
+        drain(x);
+        for (size_t i = 0; i < x->nf; i++) {
+            const rm_can_frame_t *f = &x->f[i];
+            if (rm_can_base(f->id) == REMNANT_CAN_CHANNEL_STATUS_FRAME_ID) {
+                struct remnant_can_channel_status_t st;
+                assert_int_equal(remnant_can_channel_status_unpack(&st, f->data, 64), 0);
+                assert_true(st.count >= 1 && st.count <= 7);
+                status_frames++;
+                statuses += st.count;
+                uint16_t sc[7];
+                uint8_t ss[7], si[7];
+#define C(k) sc[k] = st.ch##k##_channel; ss[k] = st.ch##k##_state; si[k] = st.ch##k##_iteration
+                C(0); C(1); C(2); C(3); C(4); C(5); C(6);
+#undef C
+                for (uint8_t k = 0; k < st.count; k++) {
+                    assert_true(sc[k] < BIG);
+                    assert_true(si[k] <= 3); /* never above the cap */
+                    last_state[sc[k]] = ss[k];
+                }
+                continue;
+            }
+            if (rm_can_base(f->id) != REMNANT_CAN_DRIVE_SEGMENTS_FRAME_ID) {
+                continue;
+            }
+            struct remnant_can_drive_segments_t d;
+            uint16_t ch[15], mch[15];
+            uint8_t me[15];
+            int32_t v[15], my[15] = {0};
+            uint8_t nm = 0;
+            assert_int_equal(remnant_can_drive_segments_unpack(&d, f->data, 64), 0);
+#define S(k) ch[k] = d.seg##k##_channel; me[k] = d.seg##k##_measure; v[k] = d.seg##k##_voltage
+            S(0); S(1); S(2); S(3); S(4); S(5); S(6); S(7); S(8); S(9); S(10); S(11); S(12); S(13); S(14);
+#undef S
+            drive++;
+            for (uint8_t k = 0; k < d.count; k++) {
+                const uint16_t c = ch[k];
+                assert_true(c < BIG);
+                /* the iteration's order: -A_max, 0, A, 0 (measured) */
+                switch (phase[c] % 4U) {
+                case 0: assert_int_equal(v[k], -x->table.a_max); assert_int_equal(me[k], 0); break;
+                case 1: assert_int_equal(v[k], 0); assert_int_equal(me[k], 0); break;
+                case 2: assert_int_equal(me[k], 0); break;
+                default: assert_int_equal(v[k], 0); assert_int_equal(me[k], 1); break;
+                }
+                phase[c]++;
+                segs++;
+                if (me[k]) {
+                    mch[nm++] = c;
+                }
+            }
+            if (nm > 0) {
+                with_meas++;
+                meas += nm;
+                measurements(x, d.seq, mch, my, nm, 64);
+            }
+        }
+    }
+    /* 3 iterations + the parking pulse (the first pulse was the best) = 16 segments each */
+    for (uint16_t c = 0; c < BIG; c++) {
+        rm_channel_status_t st;
+        assert_int_equal(phase[c], 16);
+        assert_int_equal(rm_core_channel_status(&x->core, c, &st), 0);
+        assert_int_equal(st.state, RM_STATE_HOLD);
+        assert_int_equal(st.stop_reason, RM_STOP_ITERATION_CAP);
+        assert_int_equal(st.iteration, 3); /* the parking pulse is not counted */
+    }
+    assert_int_equal(segs, BIG * 16U);
+    assert_int_equal(meas, BIG * 4U);
+    print_message("# %u channels: %zu segments in %zu DriveSegments frames (%zu with measured segments), "
+                  "%zu statuses in %zu ChannelStatus frames\n",
+                  BIG, segs, drive, with_meas, statuses, status_frames);
+    assert_true(drive <= (segs + 14U) / 15U + 4U);  /* full frames (ideal 64) */
+    assert_true(with_meas <= (meas + 14U) / 15U + 2U); /* measured segments together (ideal 16) */
+    /* one status per completed iteration and channel (4: the last one is the stop): none
+     * replaced by the next iteration before it was sent */
+    assert_int_equal(statuses, BIG * 4U);
+    assert_true(status_frames <= (statuses + 6U) / 7U + 4U);
+    for (uint16_t c = 0; c < BIG; c++) {
+        assert_int_equal(last_state[c], RM_STATE_HOLD); /* the stop was reported */
+    }
+}
+
+/* Receive back-pressure: rm_can_rx_ready says no while the ack/error queue could not take the
+ * answers of one more frame (a Measurements frame: 15 NodeErrors). */
+static void test_rx_ready_back_pressure(void **state)
+{
+    fixture_t *x = *state;
+    drain(x);
+    assert_true(rm_can_rx_ready(&x->glue));
+    unsigned n = 0;
+    while (rm_can_rx_ready(&x->glue)) {
+        (void)command(x, RM_OP_CLEAR_FAULT, (uint8_t)n, 0, 0, 0, 0, 0);
+        n++;
+    }
+    assert_int_equal(n, RM_CAN_TXQ_LEN - RM_CAN_RX_ROOM);
+    /* a frame handled anyway still fits: 15 unexpected measurements, every one answered */
+    const uint16_t ch[15] = {0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3, 4, 5, 6};
+    const int32_t y[15] = {0};
+    measurements(x, 9, ch, y, 15, 64);
+    assert_int_equal(x->glue.count.dropped, 0);
+    drain(x);
+    assert_int_equal(count_of(x, REMNANT_CAN_COMMAND_ACK_FRAME_ID), n);
+    assert_int_equal(count_of(x, REMNANT_CAN_NODE_ERROR_FRAME_ID), 15);
+    assert_true(rm_can_rx_ready(&x->glue));
 }
 
 /* Random frames (any id of ours or not, any length, any bytes): never a crash, and every
@@ -774,6 +908,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_one_slew_per_frame, setup, teardown),
         cmocka_unit_test_setup_teardown(test_tx_overflow_counted_and_reported, setup, teardown),
         cmocka_unit_test_setup_teardown(test_random_frames_one_ack_each, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_drive_frames_full_measures_grouped, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_rx_ready_back_pressure, setup, teardown),
     };
     return cmocka_run_group_tests_name("can_glue", tests, NULL, NULL);
 }

@@ -402,7 +402,10 @@ static void test_status_dirty(void **st)
     while (rm_core_pop_status(&core, out, 16) > 0) {
     }
     assert_int_equal(rm_core_dirty_count(&core), 0);
+    /* a new target (no stop, no iteration) is not reported by itself; QUERY marks */
     cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    assert_int_equal(rm_core_dirty_count(&core), 0);
+    cmd(RM_OP_QUERY, 0, 0, 0, 0, 0);
     assert_int_equal(rm_core_dirty_count(&core), 40);
     assert_int_equal(rm_core_pop_status(&core, out, 16), 16);
     assert_int_equal(rm_core_dirty_count(&core), 24);
@@ -421,7 +424,95 @@ static void test_status_dirty(void **st)
     assert_int_equal(sum.channels, 40);
     assert_int_equal(sum.active, 5);
     assert_int_equal(sum.idle, 35);
+    assert_int_equal(rm_core_dirty_count(&core), 0); /* RESET: intermediate, not reported */
+    /* coalesced: marking twice before a pop gives one status with the latest state */
+    cmd(RM_OP_STOP, 10, 5, 0, 0, 0); /* not driven yet: HOLD / STOPPED at once */
+    cmd(RM_OP_QUERY, 10, 5, 0, 0, 0);
     assert_int_equal(rm_core_dirty_count(&core), 5);
+    assert_int_equal(rm_core_pop_status(&core, out, 16), 5);
+    assert_int_equal(out[0].state, RM_STATE_HOLD);
+    assert_int_equal(out[0].stop_reason, RM_STOP_STOPPED);
+}
+
+/* Status policy: no status for RESET / PULSE / AWAIT (intermediate); one when an iteration
+ * completes, one when the channel stops (HOLD with its reason), one on QUERY. */
+static void test_status_policy(void **st)
+{
+    (void)st;
+    init_core(2, 2);
+    rm_channel_status_t out[4];
+    rm_segment_t s[8];
+    cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_MAX_ITER, 2);
+    cmd(RM_OP_START, 0, 1, 0, 0, 0);
+    assert_int_equal(rm_core_dirty_count(&core), 0); /* RESET */
+    uint32_t now = 0;
+    int32_t y = 0;
+    for (int it = 0; it < 2; it++) {
+        int measured = 0;
+        for (int k = 0; k < 40 && !measured; k++, now += 5000) {
+            const int n = tick(now, s, 8);
+            for (int j = 0; j < n; j++) measured |= s[j].measure;
+            /* RESET, PULSE, AWAIT: silent (the first iteration's status is still unsent) */
+            assert_int_equal(rm_core_dirty_count(&core), it);
+        }
+        assert_true(measured);
+        assert_int_equal(state(0), RM_STATE_AWAIT_MEASUREMENT);
+        assert_int_equal(rm_core_status_urgent(&core), 0);
+        assert_int_equal(rm_core_on_measurement(&core, now, 0, y), 0);
+        /* the pending status would be replaced by this update: urgent (second round) */
+        assert_int_equal(rm_core_status_urgent(&core), it == 1 ? 1 : 0);
+        if (it == 1) {
+            /* popped before the update: the state it is in now, the last iteration's result */
+            assert_int_equal(rm_core_pop_status(&core, out, 4), 1);
+            assert_int_equal(out[0].state, RM_STATE_UPDATE);
+            assert_int_equal(out[0].iteration, 2);
+        }
+        tick(now, s, 8); /* the update */
+        assert_int_equal(rm_core_dirty_count(&core), 1); /* iteration completed */
+        y -= ts_qy(0.01); /* worse: the first pulse stays the best */
+    }
+    /* iteration cap 2 reached; the first pulse was the best: one parking pulse first */
+    assert_int_equal(state(0), RM_STATE_RESET);
+    assert_int_equal(core.ch[0].ls.k, 2); /* the parking pulse is not counted */
+    int measured = 0;
+    for (int k = 0; k < 40 && !measured; k++, now += 5000) {
+        const int n = tick(now, s, 8);
+        for (int j = 0; j < n; j++) measured |= s[j].measure;
+    }
+    assert_int_equal(rm_core_on_measurement(&core, now, 0, 0), 0);
+    tick(now, s, 8);
+    assert_int_equal(rm_core_pop_status(&core, out, 4), 1); /* the stop, coalesced with the last */
+    assert_int_equal(out[0].channel, 0);
+    assert_int_equal(out[0].state, RM_STATE_HOLD);
+    assert_int_equal(out[0].stop_reason, RM_STOP_ITERATION_CAP);
+    assert_int_equal(out[0].iteration, 2); /* never above the cap */
+    assert_int_equal(rm_core_pop_status(&core, out, 4), 0);
+    cmd(RM_OP_QUERY, 0, 0, 0, 0, 0);
+    assert_int_equal(rm_core_pop_status(&core, out, 4), 2);
+    /* defaults: measurement timeout 1 s */
+    rm_core_config_t cfg;
+    rm_core_config_default(&cfg);
+    assert_int_equal(cfg.timeout_us, 1000000U);
+}
+
+/* START right after ABORT (the ramp to 0 V still to be emitted): the ramp first, then the
+ * channel restarts its iteration normally. */
+static void test_start_after_abort(void **st)
+{
+    (void)st;
+    init_core(1, 1);
+    rm_segment_t s[8];
+    cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    cmd(RM_OP_START, 0, 0, 0, 0, 0);
+    assert_int_equal(tick(0, s, 8), 1); /* reset to -A_max */
+    cmd(RM_OP_ABORT, 0, 0, 0, 0, 0);
+    cmd(RM_OP_START, 0, 0, 0, 0, 0);
+    assert_int_equal(state(0), RM_STATE_RESET);
+    assert_int_equal(tick(100, s, 8), 1);
+    assert_int_equal(s[0].voltage, 0); /* the abort's ramp */
+    uint32_t now = drive_until_state(0, RM_STATE_AWAIT_MEASUREMENT, 200, 0);
+    assert_true(now > 200);
 }
 
 /* the whole node on sim plants: 24 channels, 4 amplifiers, all converge, voltages in range */
@@ -471,6 +562,7 @@ int main(void)
         cmocka_unit_test(test_timeout_fault_clear), cmocka_unit_test(test_abort_and_sensor_lost),
         cmocka_unit_test(test_stop),              cmocka_unit_test(test_bad_commands),
         cmocka_unit_test(test_scheduler_fair),    cmocka_unit_test(test_status_dirty),
+        cmocka_unit_test(test_status_policy), cmocka_unit_test(test_start_after_abort),
         cmocka_unit_test(test_node_on_plants),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

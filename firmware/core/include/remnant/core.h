@@ -10,9 +10,16 @@
  *   - time + drive out: n = rm_core_tick(core, now_us, segs, cap) -> send segs[0..n) as
  *                       DriveSegments frames (all with slew = rm_core_slew(core)); call it
  *                       periodically (e.g. every 100..1000 us) and right after a measurement;
- *   - status out:       rm_core_pop_status() returns the channels whose status changed since
- *                       they were last popped (ChannelStatus frames); rm_core_summary() for the
- *                       heartbeat.
+ *   - status out:       rm_core_pop_status() returns the channels with a status to report
+ *                       (ChannelStatus frames), coalesced: one entry per channel with its latest
+ *                       status; rm_core_summary() for the heartbeat.
+ * Status policy (what marks a channel for rm_core_pop_status): a completed iteration (the
+ * update after a measurement, also a measurement in HOLD), a stop (entering IDLE / HOLD /
+ * FAULT, with the stop reason: CONVERGED, ITERATION_CAP, UNREACHABLE, FAULT, STOPPED), and
+ * QUERY. The intermediate states RESET / PULSE / AWAIT_MEASUREMENT / UPDATE, a new target and
+ * a law selection are not reported by themselves (they show in the next status / on QUERY).
+ * rm_core_status_urgent() says when a marked channel is about to complete another iteration
+ * (its unsent status would be replaced).
  *
  * Per-channel state machine (RM_STATE_*, the wire enum):
  *   IDLE --START--> RESET (waits for a free amplifier, then segments to reset_sign*A_max and
@@ -91,7 +98,7 @@ typedef enum {
 #define RM_PARAM_OFFSET 10U     /* channel model offset, Q11.20 */
 /* Node wide (the channel range is ignored): */
 #define RM_PARAM_SLEW 32U       /* V/ms, 1..65535 */
-#define RM_PARAM_TIMEOUT_US 33U /* > 0 */
+#define RM_PARAM_TIMEOUT_US 33U /* > 0 (default 1000000) */
 #define RM_PARAM_N_AMP 34U      /* 1..channels */
 #define RM_PARAM_SETTLE_US 35U  /* >= 0 */
 
@@ -128,7 +135,8 @@ typedef struct rm_channel_status {
     uint8_t state;       /* rm_state_t */
     uint8_t stop_reason; /* rm_stop_reason_t */
     uint8_t law;         /* rm_law_id_t */
-    uint8_t iteration;   /* pulses applied in the current / last sequence */
+    uint8_t iteration;   /* iterations of the current / last sequence, <= max_iter (a parking
+                          * pulse, law.h, is not counted) */
     int32_t amplitude;   /* A_k, Q20.11 */
     int32_t error;       /* last e_k, Q11.20 */
     int32_t target;      /* y_d, Q11.20 */
@@ -146,7 +154,7 @@ typedef struct rm_core_config {
     uint16_t channels;       /* 1..RM_MAX_CHANNELS */
     uint16_t n_amp;          /* amplifiers, 1..channels */
     uint16_t slew;           /* V/ms, >= 1 */
-    uint32_t timeout_us;     /* AWAIT_MEASUREMENT timeout, > 0 */
+    uint32_t timeout_us;     /* AWAIT_MEASUREMENT timeout, > 0 (default 1 s) */
     uint32_t settle_us;      /* extra time after each segment */
 } rm_core_config_t;
 
@@ -178,7 +186,7 @@ typedef struct rm_core {
 } rm_core_t;
 
 /* Fill cfg with defaults (table NULL: set it): channels RM_MAX_CHANNELS, n_amp 8, slew 100 V/ms,
- * timeout 100000 us, settle 0. */
+ * timeout 1000000 us (1 s: a loaded host answers late; SET_PARAM TIMEOUT_US changes it), settle 0. */
 void rm_core_config_default(rm_core_config_t *cfg);
 
 /* Initialize the node: every channel IDLE at 0 V, law SAFE_SECANT with default parameters,
@@ -212,12 +220,18 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
 /* Status of one channel. */
 int rm_core_channel_status(const rm_core_t *core, uint16_t channel, rm_channel_status_t *out);
 
-/* Statuses of up to cap channels whose status changed since they were last popped (round
- * robin); clears their dirty bits. Returns the number written. */
+/* Statuses of up to cap channels marked since they were last popped (see the status policy
+ * above; round robin); clears their marks. Each carries the channel's status now (latest).
+ * Returns the number written. */
 int rm_core_pop_status(rm_core_t *core, rm_channel_status_t *out, size_t cap);
 
 /* Number of channels currently dirty. */
 int rm_core_dirty_count(const rm_core_t *core);
+
+/* 1 if a dirty channel has its next measurement (state UPDATE): the next rm_core_tick() will
+ * complete another iteration and its unsent status would be replaced (coalesced). A port that
+ * holds statuses back for fuller frames pops these before ticking. */
+int rm_core_status_urgent(const rm_core_t *core);
 
 /* Node summary for the heartbeat. */
 int rm_core_summary(const rm_core_t *core, rm_node_summary_t *out);

@@ -29,7 +29,9 @@
  * Parking: when a law stops with ITERATION_CAP or UNREACHABLE and its last pulse was not the
  * best one seen (smallest |e|), it asks for one more pulse at the best amplitude (and reset
  * sign), so the mirror is left at the best reachable remnant; the stop reason is reported after
- * that pulse's measurement (unchanged even if noise puts that one within tol).
+ * that pulse's measurement (unchanged even if noise puts that one within tol). The parking
+ * pulse is not counted in k (the reported iteration): k counts the law's iterations and never
+ * exceeds max_iter; a parked channel applied at most one pulse more (k + 1).
  * Hold and re-engage: after CONVERGED the channel holds; a later measurement with
  * |e| > reengage (>= tol) re-engages it (the core does that, see core.h). */
 #ifndef REMNANT_LAW_H
@@ -89,7 +91,7 @@ typedef struct rm_law_state {
     int32_t e;       /* last error e_k, Q11.20 */
     uint8_t law;     /* rm_law_id_t */
     int8_t reset_sign; /* -1 or +1 */
-    uint8_t k;       /* pulses applied so far */
+    uint8_t k;       /* iterations (pulses) so far, <= max_iter; the parking pulse is not counted */
     uint8_t flags;   /* internal */
     int32_t best_a;  /* amplitude with the smallest |e| so far (for parking) */
     int32_t best_e;  /* its |e| */

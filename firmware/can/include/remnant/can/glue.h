@@ -16,10 +16,23 @@
  * Transmit (rm_can_poll_tx, one frame per call, highest priority first):
  *   CommandAck / NodeError (queued by the receive side), Heartbeat when due (every 100 ms),
  *   DriveSegments (from rm_core_tick(): up to 15 segments per frame, one slew per frame),
- *   ChannelStatus (the channels the core reports as changed, rm_core_pop_status(), which QUERY
- *   marks too; up to 7 per frame). Drive and status frames alternate when both are waiting.
- * Back-pressure: the core is ticked only when the previous batch of segments has been taken,
- * so a port that cannot send simply stops calling rm_can_poll_tx and nothing is lost.
+ *   ChannelStatus (the channels the core reports, rm_core_pop_status(): iteration completed,
+ *   stopped, QUERY; up to 7 per frame). Drive and status frames alternate when both are waiting.
+ * Drive packing: the glue keeps up to RM_CAN_SEG_BUF segments. When fewer than a frame's 15
+ *   are left it ticks the core for as many as fit (never more: back-pressure) and appends them
+ *   after the ones left, ordered so that the Measure = 1 segments of the batch are contiguous
+ *   and start on a frame boundary where possible (the plant answers each DriveSegments frame's
+ *   measured segments with one Measurements frame: contiguous = full answers). A channel has
+ *   at most one segment in a batch (apart from an abort ramp before its reset), and segments
+ *   left from an earlier batch always go first, so each channel's segments keep their order.
+ *   A partial frame (the core has nothing more due) waits for the segments of a later tick
+ *   for at most RM_CAN_DRIVE_HOLD_US, and only while other channels are active (they will
+ *   have segments); a lone channel, abort ramps and the shutdown are never held.
+ * Status packing: a ChannelStatus frame goes out when 7 statuses are waiting, when the oldest
+ *   has waited RM_CAN_STATUS_HOLD_US, when no channel is active any more, or at shutdown; a
+ *   channel's slot carries its latest status (coalesced).
+ * Back-pressure: the core is ticked only for the room left in the segment buffer, so a port
+ *   that cannot send simply stops calling rm_can_poll_tx and no segment is lost.
  * Shutdown: rm_can_shutdown() aborts every channel (ramp to 0 V); rm_can_stopped() says when
  * every channel's last drive segment was 0 V and nothing is left to send. */
 #ifndef REMNANT_CAN_GLUE_H
@@ -44,6 +57,18 @@ extern "C" {
 #ifndef RM_CAN_TXQ_LEN
 #define RM_CAN_TXQ_LEN 32U /* queued CommandAck / NodeError frames */
 #endif
+#ifndef RM_CAN_SEG_BUF
+#define RM_CAN_SEG_BUF 120U /* drive segments taken from the core, not yet sent (8 frames) */
+#endif
+#ifndef RM_CAN_DRIVE_HOLD_US
+#define RM_CAN_DRIVE_HOLD_US 500U /* longest wait of a partial DriveSegments frame for more */
+#endif
+#ifndef RM_CAN_STATUS_HOLD_US
+#define RM_CAN_STATUS_HOLD_US 5000U /* longest wait of a status for a fuller ChannelStatus frame */
+#endif
+/* Room the ack/error queue needs before the next received frame may be handled
+ * (rm_can_rx_ready): one NodeError per Measurements slot, or one CommandAck. */
+#define RM_CAN_RX_ROOM 15U
 #define RM_CAN_OPCODE_SET_TARGETS 64U /* CommandAck.Opcode answering a SetTargets frame */
 #define RM_CAN_NO_CHANNEL 0xFFFFU     /* NodeError.Channel when no channel is concerned */
 
@@ -80,9 +105,15 @@ typedef struct rm_can_glue {
     rm_can_frame_t q[RM_CAN_TXQ_LEN];
     uint8_t q_head, q_len;
     uint32_t overflow_unreported; /* drops not yet reported by a TX_OVERFLOW NodeError */
-    /* segments taken from the core, not yet packed */
-    rm_segment_t seg[RM_CAN_SEGS_PER_FRAME];
-    uint8_t seg_pos, seg_len;
+    /* segments taken from the core, not yet sent: seg[0 .. seg_len), in the order taken */
+    rm_segment_t seg[RM_CAN_SEG_BUF];
+    uint16_t seg_len;
+    uint32_t drive_since;         /* when the glue first held the partial frame back */
+    uint8_t drive_pending;        /* drive_since is valid */
+    uint32_t meas_since;          /* when measured segments were first left for a later frame */
+    uint8_t meas_pending;         /* meas_since is valid */
+    uint32_t status_since;        /* when the glue first saw a pending (partial) status */
+    uint8_t status_pending;       /* status_since is valid */
     uint8_t drive_seq;
     uint8_t core_idle;            /* last rm_core_tick() returned no segment */
     uint8_t prefer_status;        /* fairness between drive and status frames */
@@ -106,6 +137,13 @@ int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint
 
 /* The next frame to send: 1 and *out filled, or 0 when there is nothing to send now. */
 int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_frame_t *out);
+
+/* 1 when the next received frame can be handled without losing an answer: the ack/error
+ * queue has room for the most one frame can produce (RM_CAN_RX_ROOM). A port that can leave
+ * frames in its receive buffer (SocketCAN: stop reading) waits until rm_can_poll_tx has made
+ * room; frames handled anyway are answered as far as the queue allows, the rest counted and
+ * reported (TX_OVERFLOW NodeError, Heartbeat.FramesDropped). */
+int rm_can_rx_ready(const rm_can_glue_t *g);
 
 /* The port could not send n frames it had taken (counted into Heartbeat.FramesDropped). */
 void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n);
