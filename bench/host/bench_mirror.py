@@ -5,8 +5,10 @@ channels and the plant on vcan (run inside tests/e2e/vm/run):
 
 Every node gets 256 amplifiers (all channels driven at once), slew 65535 V/ms (ramps of a few
 us: the bus, not the amplifiers, sets the pace), tolerance 1 LSB and an iteration cap of N, so
-every channel runs exactly N iterations (reset, pulse, measure each). Time per iteration =
-(time from START until no channel is active) / N, paced to CAN FD 1/5 Mbit/s by the plant
+every channel runs exactly N iterations (reset, pulse, measure each; a parking pulse is not
+counted). Time per iteration = (time from START until no channel is active) / N, measured to
+the first Heartbeat with Active = 0 (coarse: heartbeats come every 100 ms) and to the kernel
+timestamp of the last channel's stop ChannelStatus (precise), paced to CAN FD 1/5 Mbit/s by the plant
 (the bus time of 4 x (69 drive + 18 measurement) frames is 59 ms; goal <= 100 ms) or unpaced
 (vcan wall time). Also prints the plant's bus load and CPU per frame.
 """
@@ -43,8 +45,10 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
             procs.append(h.start_node(bus_name, tmp / f"node{n}.log", node=n, channels=256,
                                       amplifiers=amps, tick_us=tick_us, table=table))
         p = protocol()
-        # no ChannelStatus while running (thousands per second): acks and heartbeats only
-        bus = open_bus(bus_name, can_filters=operator_filters(p, NODES, ("CommandAck", "Heartbeat", "NodeError")),
+        # ChannelStatus too: a channel reports when it stops, so the last stop (kernel receive
+        # timestamp) ends the run precisely; the idle Heartbeat (every 100 ms) is the coarse end
+        bus = open_bus(bus_name, can_filters=operator_filters(p, NODES, ("CommandAck", "Heartbeat", "NodeError",
+                                                                         "ChannelStatus")),
                        rcvbuf=8 << 20)
         c = NodeClient(bus, channel_name=bus_name, proto=p, timeout=1.0)
         try:
@@ -57,25 +61,40 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
                 c.command(n, "SET_PARAM", param_id=PARAM_MAX_ITER, value=iterations)
                 c.command(n, "SELECT_LAW", law=0)
                 c.command(n, "SET_TARGET_ALL", value=int(0.1 * 2 ** 20))
+            stop_states = {p.value_of("ChannelStatus", "Ch0_State", k) for k in ("IDLE", "HOLD", "FAULT")}
             t0 = time.monotonic()
+            t0_wall = time.time()
             for n in NODES:
                 c.command(n, "START")
             errors = Counter()
             codes = p.choices("NodeError", "Code")
             seen_active = set()
             idle = set()
+            stopped: dict = {}  # (node, channel) -> kernel timestamp of its stop status
             while len(idle) < len(NODES):
                 if time.monotonic() - t0 > 60 + 2 * iterations:
                     raise TimeoutError("nodes still active")
-                for d in c.frames(time.monotonic() + 0.05):
-                    if d.name == "NodeError":
-                        errors[codes.get(d.signals["Code"], d.signals["Code"])] += 1
-                    if d.name == "Heartbeat":
-                        if d.signals["Active"]:
-                            seen_active.add(d.node)
-                        elif d.node in seen_active or time.monotonic() - t0 > 0.5:
-                            idle.add(d.node)
+                msg = bus.recv(timeout=0.05)
+                if msg is None or msg.is_error_frame:
+                    continue
+                d = p.decode(msg, scaling=False)
+                if d is None:
+                    continue
+                if d.name == "ChannelStatus":
+                    for sl in p.slots_of("ChannelStatus", d.signals):
+                        if sl["State"] in stop_states:
+                            stopped[(d.node, sl["Channel"])] = msg.timestamp
+                        else:
+                            stopped.pop((d.node, sl["Channel"]), None)
+                elif d.name == "NodeError":
+                    errors[codes.get(d.signals["Code"], d.signals["Code"])] += 1
+                elif d.name == "Heartbeat":
+                    if d.signals["Active"]:
+                        seen_active.add(d.node)
+                    elif d.node in seen_active or time.monotonic() - t0 > 0.5:
+                        idle.add(d.node)
             elapsed = time.monotonic() - t0
+            last_stop = (max(stopped.values()) - t0_wall) if len(stopped) == 256 * len(NODES) else float("nan")
         finally:
             bus.shutdown()
         bus = open_bus(bus_name, can_filters=operator_filters(p, NODES), rcvbuf=8 << 20)
@@ -91,6 +110,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
     names = p.choices("ChannelStatus", "Ch0_StopReason")
     its = dict(Counter(f"{r['iteration']} it {names.get(r['stop_reason'])}" for r in rows))
     return {"elapsed_s": elapsed, "per_iteration_ms": 1e3 * elapsed / iterations, "iterations": its,
+            "last_stop_s": last_stop, "per_iteration_last_stop_ms": 1e3 * last_stop / iterations,
             "plant": s, "node_errors": dict(errors)}
 
 
@@ -117,7 +137,9 @@ def main() -> int:
             s = r["plant"]
             print(f"{'paced 1/5 Mbit/s' if paced else 'unpaced (vcan)'}: 4 nodes x 256 channels, "
                   f"{args.iterations} iterations in {r['elapsed_s']:.2f} s = "
-                  f"{r['per_iteration_ms']:.1f} ms per full-mirror iteration (resets included; {args.amplifiers} amplifiers per node, "
+                  f"{r['per_iteration_ms']:.1f} ms per full-mirror iteration until the idle heartbeat, "
+                  f"{r['per_iteration_last_stop_ms']:.1f} ms until the last channel's stop status "
+                  f"(resets included; {args.amplifiers} amplifiers per node, "
                   f"node tick {args.tick_us} us); plant: {s['frames_rx']} rx + {s['frames_tx']} tx "
                   f"frames (+ {s['frames_other']} status/other frames accounted), {s['cpu_us_per_frame']:.1f} us CPU/frame, bus load "
                   f"{s['bus_load_percent']:.1f} %, bus time of all accounted frames "
