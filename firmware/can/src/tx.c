@@ -80,6 +80,22 @@ static void refill(rm_can_glue_t *g, rm_core_t *core, uint32_t now)
     }
 }
 
+/* 1 while a wait started at the first call (h->on set) is shorter than limit_us. */
+static int still_waiting(rm_can_hold_t *h, uint32_t now, uint32_t limit_us)
+{
+    if (!h->on) {
+        h->on = 1U;
+        h->since = now;
+    }
+    return (uint32_t)(now - h->since) < limit_us;
+}
+
+static uint16_t active_channels(const rm_core_t *core)
+{
+    rm_node_summary_t s;
+    return rm_core_summary(core, &s) == 0 ? s.active : 0U;
+}
+
 /* 1: hold back a partial frame of `total` segments (the core had nothing more) for the
  * segments of a later tick, which fill it: at most RM_CAN_DRIVE_HOLD_US from when the glue first
  * held it, only while more channels are active than it holds segments (else nothing may come:
@@ -89,18 +105,7 @@ static int drive_hold(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uin
     if (total == 0U || total >= RM_CAN_SEGS_PER_FRAME || g->shutting_down) {
         return 0;
     }
-    if (!g->drive_pending) {
-        g->drive_pending = 1U;
-        g->drive_since = now;
-    }
-    if ((uint32_t)(now - g->drive_since) >= RM_CAN_DRIVE_HOLD_US) {
-        return 0;
-    }
-    rm_node_summary_t s;
-    if (rm_core_summary(core, &s) != 0) {
-        return 0;
-    }
-    return s.active > total;
+    return still_waiting(&g->hold_drive, now, RM_CAN_DRIVE_HOLD_US) && active_channels(core) > total;
 }
 
 /* Picks the segments of the next frame from seg[0 .. seg_len) into pick[] (buffer indices, in
@@ -142,18 +147,13 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
     }
     if (nm == RM_CAN_SEGS_PER_FRAME) {
         memcpy(pick, meas, sizeof meas);
-        g->meas_pending = 0;
+        g->hold_meas.on = 0;
         return (uint8_t)nm;
     }
-    if (nm > 0U && no == RM_CAN_SEGS_PER_FRAME && !g->shutting_down) {
-        if (!g->meas_pending) {
-            g->meas_pending = 1U;
-            g->meas_since = now;
-        }
-        if ((uint32_t)(now - g->meas_since) < RM_CAN_DRIVE_HOLD_US) {
-            memcpy(pick, oth, sizeof oth);
-            return (uint8_t)no;
-        }
+    if (nm > 0U && no == RM_CAN_SEGS_PER_FRAME && !g->shutting_down &&
+        still_waiting(&g->hold_meas, now, RM_CAN_DRIVE_HOLD_US)) {
+        memcpy(pick, oth, sizeof oth);
+        return (uint8_t)no;
     }
     if (drive_hold(g, core, now, (uint16_t)(nm + no))) {
         return 0;
@@ -166,7 +166,7 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
         pick[n++] = oth[k];
     }
     if (nm > 0U) {
-        g->meas_pending = 0;
+        g->hold_meas.on = 0;
     }
     return n;
 }
@@ -189,7 +189,7 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
     if (np == 0U) {
         return 0;
     }
-    g->drive_pending = 0;
+    g->hold_drive.on = 0;
     memset(ch, 0, sizeof ch);
     memset(me, 0, sizeof me);
     memset(v, 0, sizeof v);
@@ -248,7 +248,7 @@ static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
         int k = rm_core_pop_status(core, st, RM_CAN_STATUS_PER_FRAME);
         n = k > 0 ? (size_t)k : 0U;
     }
-    g->status_pending = 0; /* what is left waits afresh */
+    g->hold_status.on = 0; /* what is left waits afresh */
     if (n == 0U) {
         return 0;
     }
@@ -276,24 +276,13 @@ static int status_waiting(rm_can_glue_t *g, const rm_core_t *core, uint32_t now)
 {
     const int n = rm_core_dirty_count(core);
     if (n <= 0) {
-        g->status_pending = 0;
+        g->hold_status.on = 0;
         return 0;
     }
     if (n >= (int)RM_CAN_STATUS_PER_FRAME || g->shutting_down) {
         return 1;
     }
-    if (!g->status_pending) {
-        g->status_pending = 1U;
-        g->status_since = now;
-    }
-    if ((uint32_t)(now - g->status_since) >= RM_CAN_STATUS_HOLD_US) {
-        return 1;
-    }
-    rm_node_summary_t s;
-    if (rm_core_summary(core, &s) != 0) {
-        return 1;
-    }
-    return s.active == 0U;
+    return !still_waiting(&g->hold_status, now, RM_CAN_STATUS_HOLD_US) || active_channels(core) == 0U;
 }
 
 static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)

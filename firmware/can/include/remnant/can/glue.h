@@ -94,6 +94,12 @@ typedef struct rm_can_counters {
     uint32_t dropped;         /* ack/error frames lost to a full queue + drops the port reported */
 } rm_can_counters_t;
 
+/* A wait for a fuller frame: since when (valid while on). */
+typedef struct rm_can_hold {
+    uint32_t since;
+    uint8_t on;
+} rm_can_hold_t;
+
 typedef struct rm_can_glue {
     uint8_t node;
     uint16_t channels;
@@ -108,12 +114,9 @@ typedef struct rm_can_glue {
     /* segments taken from the core, not yet sent: seg[0 .. seg_len), in the order taken */
     rm_segment_t seg[RM_CAN_SEG_BUF];
     uint16_t seg_len;
-    uint32_t drive_since;         /* when the glue first held the partial frame back */
-    uint8_t drive_pending;        /* drive_since is valid */
-    uint32_t meas_since;          /* when measured segments were first left for a later frame */
-    uint8_t meas_pending;         /* meas_since is valid */
-    uint32_t status_since;        /* when the glue first saw a pending (partial) status */
-    uint8_t status_pending;       /* status_since is valid */
+    rm_can_hold_t hold_drive;     /* a partial DriveSegments frame held back */
+    rm_can_hold_t hold_meas;      /* measured segments left for a later frame */
+    rm_can_hold_t hold_status;    /* a partial ChannelStatus frame held back */
     uint8_t drive_seq;
     uint8_t core_idle;            /* last rm_core_tick() returned no segment */
     uint8_t prefer_status;        /* fairness between drive and status frames */
