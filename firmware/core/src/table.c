@@ -102,3 +102,53 @@ int rm_table_from_blob(const uint8_t *blob, size_t len, rm_table_t *out)
     *out = t;
     return 0;
 }
+
+static void wr16(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)(v & 0xFFU);
+    p[1] = (uint8_t)((v >> 8) & 0xFFU);
+}
+
+static void wr32(uint8_t *p, uint32_t v)
+{
+    wr16(p, v & 0xFFFFU);
+    wr16(p + 2, v >> 16);
+}
+
+void rm_table_put_header(uint8_t *blob, int32_t a_max, int32_t gain, int32_t offset)
+{
+    if (blob == NULL) {
+        return;
+    }
+    memset(blob, 0, RM_TABLE_HEADER_SIZE);
+    memcpy(blob, RM_TABLE_MAGIC, 4);
+    wr16(blob + 4, RM_TABLE_VERSION);
+    wr16(blob + 6, RM_TABLE_HEADER_SIZE);
+    wr16(blob + 8, RM_MODEL_LEVELS);
+    blob[10] = RM_EV_FRAC_BITS;
+    blob[11] = RM_VOLT_FRAC_BITS;
+    blob[12] = RM_Y_FRAC_BITS;
+    blob[13] = RM_GAIN_FRAC_BITS;
+    blob[14] = RM_TABLE_LAYOUT_PACKED_LOWER;
+    wr32(blob + 16, (uint32_t)a_max);
+    wr32(blob + 20, (uint32_t)gain);
+    wr32(blob + 24, (uint32_t)offset);
+    wr32(blob + 28, (uint32_t)RM_TABLE_PAYLOAD_BYTES);
+}
+
+void rm_table_put_value(uint8_t *blob, unsigned i, unsigned j, int32_t f)
+{
+    if (blob != NULL) {
+        wr32(blob + RM_TABLE_HEADER_SIZE + 4U * ((i * (i + 1U)) / 2U + j), (uint32_t)f);
+    }
+}
+
+void rm_table_put_crc(uint8_t *blob, size_t len)
+{
+    if (blob == NULL || len < RM_TABLE_HEADER_SIZE) {
+        return;
+    }
+    uint32_t crc = rm_crc32(0U, blob, 60U);
+    crc = rm_crc32(crc, blob + RM_TABLE_HEADER_SIZE, len - RM_TABLE_HEADER_SIZE);
+    wr32(blob + 60, crc);
+}

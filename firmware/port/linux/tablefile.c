@@ -87,21 +87,12 @@ int rm_tablefile_load(const char *path, rm_table_t *table, uint8_t **blob_out, c
     return 0;
 }
 
-static void put16(uint8_t *p, uint32_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
-static void put32(uint8_t *p, uint32_t v)
-{
-    put16(p, v & 0xFFFFU);
-    put16(p + 2, v >> 16);
-}
-
 int rm_tablefile_uniform(int32_t a_max_volts, rm_table_t *table, uint8_t **blob_out, char *msg,
                          size_t msg_size)
 {
     const uint32_t n = RM_MODEL_LEVELS;
     const int64_t den = (int64_t)(n - 1U) * (int64_t)(n - 1U);
     uint8_t *blob = alloc_blob(RM_TABLE_BLOB_BYTES);
-    uint8_t *pay;
-    uint32_t crc;
     int r;
 
     *blob_out = NULL;
@@ -110,30 +101,15 @@ int rm_tablefile_uniform(int32_t a_max_volts, rm_table_t *table, uint8_t **blob_
         return -ENOMEM;
     }
     memset(blob, 0, RM_TABLE_BLOB_BYTES);
-    memcpy(blob, RM_TABLE_MAGIC, 4);
-    put16(blob + 4, RM_TABLE_VERSION);
-    put16(blob + 6, RM_TABLE_HEADER_SIZE);
-    put16(blob + 8, n);
-    blob[10] = RM_EV_FRAC_BITS;
-    blob[11] = RM_VOLT_FRAC_BITS;
-    blob[12] = RM_Y_FRAC_BITS;
-    blob[13] = RM_GAIN_FRAC_BITS;
-    blob[14] = RM_TABLE_LAYOUT_PACKED_LOWER;
-    put32(blob + 16, (uint32_t)(a_max_volts * RM_VOLT_ONE));
-    put32(blob + 20, (uint32_t)RM_GAIN_ONE);
-    put32(blob + 24, 0U);
-    put32(blob + 28, (uint32_t)RM_TABLE_PAYLOAD_BYTES);
-    pay = blob + RM_TABLE_HEADER_SIZE;
+    rm_table_put_header(blob, a_max_volts * RM_VOLT_ONE, RM_GAIN_ONE, 0);
     for (uint32_t i = 0; i < n; i++) {
         for (uint32_t j = 0; j <= i; j++) {
             const int64_t d = (int64_t)(i - j);
             const int64_t num = d * d * ((int64_t)1 << RM_EV_FRAC_BITS);
-            put32(pay + 4U * (i * (i + 1U) / 2U + j), (uint32_t)(int32_t)((num + den / 2) / den));
+            rm_table_put_value(blob, i, j, (int32_t)((num + den / 2) / den));
         }
     }
-    crc = rm_crc32(0U, blob, 60U);
-    crc = rm_crc32(crc, pay, RM_TABLE_PAYLOAD_BYTES);
-    put32(blob + 60, crc);
+    rm_table_put_crc(blob, RM_TABLE_BLOB_BYTES);
     r = rm_table_from_blob(blob, RM_TABLE_BLOB_BYTES, table);
     if (r != 0) {
         free(blob);

@@ -87,20 +87,7 @@ void ts_everett_nodes(const ts_cells_t *c, double *F)
     }
 }
 
-static void wr16(uint8_t *p, unsigned v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
-static void wr32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); p[2] = (uint8_t)(v >> 16); p[3] = (uint8_t)(v >> 24);
-}
-
-void ts_fix_crc(uint8_t *buf, size_t len)
-{
-    uint32_t crc = rm_crc32(0, buf, 60);
-    if (len > RM_TABLE_HEADER_SIZE) {
-        crc = rm_crc32(crc, buf + RM_TABLE_HEADER_SIZE, len - RM_TABLE_HEADER_SIZE);
-    }
-    wr32(buf + 60, crc);
-}
+void ts_fix_crc(uint8_t *buf, size_t len) { rm_table_put_crc(buf, len); }
 
 void ts_write_blob(const ts_cells_t *c, double gain_override, double offset, uint8_t *buf)
 {
@@ -117,20 +104,8 @@ void ts_write_blob(const ts_cells_t *c, double gain_override, double offset, uin
         prev = r;
     }
     memset(buf, 0, RM_TABLE_BLOB_BYTES);
-    memcpy(buf, RM_TABLE_MAGIC, 4);
-    wr16(buf + 4, RM_TABLE_VERSION);
-    wr16(buf + 6, RM_TABLE_HEADER_SIZE);
-    wr16(buf + 8, TS_N);
-    buf[10] = RM_EV_FRAC_BITS;
-    buf[11] = RM_VOLT_FRAC_BITS;
-    buf[12] = RM_Y_FRAC_BITS;
-    buf[13] = RM_GAIN_FRAC_BITS;
-    buf[14] = RM_TABLE_LAYOUT_PACKED_LOWER;
-    wr32(buf + 16, (uint32_t)ts_qv(c->a_max));
-    wr32(buf + 20, (uint32_t)llround((gain_override > 0 ? gain_override : tot) * RM_GAIN_ONE));
-    wr32(buf + 24, (uint32_t)ts_qy(offset));
-    wr32(buf + 28, (uint32_t)RM_TABLE_PAYLOAD_BYTES);
-    uint8_t *pl = buf + RM_TABLE_HEADER_SIZE;
+    rm_table_put_header(buf, ts_qv(c->a_max), (int32_t)llround((gain_override > 0 ? gain_override : tot) * RM_GAIN_ONE),
+                        ts_qy(offset));
     static int64_t F[TS_N * TS_N];
     for (int j = 0; j < TS_N; j++) {
         F[j * TS_N + j] = 0;
@@ -144,7 +119,7 @@ void ts_write_blob(const ts_cells_t *c, double gain_override, double offset, uin
     }
     for (int i = 0; i < TS_N; i++) {
         for (int j = 0; j <= i; j++) {
-            wr32(pl + 4 * (i * (i + 1) / 2 + j), (uint32_t)(int32_t)F[i * TS_N + j]);
+            rm_table_put_value(buf, (unsigned)i, (unsigned)j, (int32_t)F[i * TS_N + j]);
         }
     }
     ts_fix_crc(buf, RM_TABLE_BLOB_BYTES);

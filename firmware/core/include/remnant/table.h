@@ -81,6 +81,15 @@ int rm_table_from_blob(const uint8_t *blob, size_t len, rm_table_t *out);
  * result to continue. */
 uint32_t rm_crc32(uint32_t crc, const uint8_t *data, size_t len);
 
+/* Blob writing (the node's built-in table, tests; the host tool writes the same bytes):
+ * rm_table_put_header() writes the 64-byte header of an RM_MODEL_LEVELS packed-lower-triangle
+ * table (A_max Q20.11, gain Q16.16, offset Q11.20, payload length RM_TABLE_PAYLOAD_BYTES, every
+ * reserved byte and the CRC 0); rm_table_put_value() stores payload value F[i][j];
+ * rm_table_put_crc() fills in the CRC once header and payload (len bytes in all) are written. */
+void rm_table_put_header(uint8_t *blob, int32_t a_max, int32_t gain, int32_t offset);
+void rm_table_put_value(uint8_t *blob, unsigned i, unsigned j, int32_t f);
+void rm_table_put_crc(uint8_t *blob, size_t len);
+
 /* F[i][j] (j <= i < levels), Q1.30. No range check (internal hot path). */
 static inline int32_t rm_table_at(const rm_table_t *t, unsigned i, unsigned j)
 {
