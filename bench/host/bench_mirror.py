@@ -71,6 +71,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
             seen_active = set()
             idle = set()
             stopped: dict = {}  # (node, channel) -> kernel timestamp of its stop status
+            t_idle = t0_wall
             while len(idle) < len(NODES):
                 if time.monotonic() - t0 > 60 + 2 * iterations:
                     raise TimeoutError("nodes still active")
@@ -91,9 +92,11 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
                 elif d.name == "Heartbeat":
                     if d.signals["Active"]:
                         seen_active.add(d.node)
-                    elif d.node in seen_active or time.monotonic() - t0 > 0.5:
+                    elif d.node in seen_active or msg.timestamp - t0_wall > 0.5:
                         idle.add(d.node)
-            elapsed = time.monotonic() - t0
+                        t_idle = msg.timestamp
+            # kernel receive timestamps: the bench's own backlog (it decodes every frame) does not count
+            elapsed = t_idle - t0_wall
             last_stop = (max(stopped.values()) - t0_wall) if len(stopped) == 256 * len(NODES) else float("nan")
         finally:
             bus.shutdown()
