@@ -35,7 +35,8 @@ PARAM_TOL, PARAM_MAX_ITER, PARAM_SLEW, PARAM_TIMEOUT_US = 1, 7, 32, 33
 SLEW = int(__import__("os").environ.get("BENCH_SLEW", "65535"))
 
 
-def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: int, amps: int) -> dict:
+def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: int, amps: int,
+             timeout_us: int = 2_000_000) -> dict:
     summary = tmp / "plant.json"
     extra = ["--summary-json", str(summary)] + ([] if paced else ["--unpaced"])
     procs = [h.start_plant(bus_name, tmp / "plant.log", nodes=NODES, channels=256, extra=extra)]
@@ -57,7 +58,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
                     c.command(n, "SET_PARAM", param_id=PARAM_SLEW, value=SLEW)
                 c.command(n, "SET_PARAM", param_id=PARAM_TOL, value=1)
                 # a measurement late by more than 100 ms (CPU-starved VM) must not fault channels
-                c.command(n, "SET_PARAM", param_id=PARAM_TIMEOUT_US, value=2_000_000)
+                c.command(n, "SET_PARAM", param_id=PARAM_TIMEOUT_US, value=timeout_us)
                 c.command(n, "SET_PARAM", param_id=PARAM_MAX_ITER, value=iterations)
                 c.command(n, "SELECT_LAW", law=0)
                 c.command(n, "SET_TARGET_ALL", value=int(0.1 * 2 ** 20))
@@ -72,6 +73,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
             idle = set()
             stopped: dict = {}  # (node, channel) -> kernel timestamp of its stop status
             t_idle = t0_wall
+            dropped: dict = {}  # node -> Heartbeat.FramesDropped
             while len(idle) < len(NODES):
                 if time.monotonic() - t0 > 60 + 2 * iterations:
                     raise TimeoutError("nodes still active")
@@ -90,6 +92,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
                 elif d.name == "NodeError":
                     errors[codes.get(d.signals["Code"], d.signals["Code"])] += 1
                 elif d.name == "Heartbeat":
+                    dropped[d.node] = max(dropped.get(d.node, 0), d.signals["FramesDropped"])
                     if d.signals["Active"]:
                         seen_active.add(d.node)
                     elif d.node in seen_active or msg.timestamp - t0_wall > 0.5:
@@ -114,7 +117,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
     its = dict(Counter(f"{r['iteration']} it {names.get(r['stop_reason'])}" for r in rows))
     return {"elapsed_s": elapsed, "per_iteration_ms": 1e3 * elapsed / iterations, "iterations": its,
             "last_stop_s": last_stop, "per_iteration_last_stop_ms": 1e3 * last_stop / iterations,
-            "plant": s, "node_errors": dict(errors)}
+            "plant": s, "node_errors": dict(errors), "frames_dropped": sum(dropped.values())}
 
 
 def main() -> int:
@@ -123,6 +126,9 @@ def main() -> int:
     ap.add_argument("--iterations", type=int, default=10)
     ap.add_argument("--tick-us", type=int, default=1000)
     ap.add_argument("--amplifiers", type=int, default=256, help="amplifiers per node (256)")
+    ap.add_argument("--timeout-us", type=int, default=2_000_000,
+                    help="node measurement timeout (2 s; a tiny one faults channels: late measurements "
+                         "then flood NodeErrors, none may be dropped)")
     ap.add_argument("--unpaced", action="store_true", help="only the unpaced run")
     ap.add_argument("--paced", action="store_true", help="only the paced run")
     args = ap.parse_args()
@@ -136,7 +142,7 @@ def main() -> int:
         modes = [True]
     with tempfile.TemporaryDirectory() as d:
         for paced in modes:
-            r = run_once(args.bus, Path(d), args.iterations, paced, args.tick_us, args.amplifiers)
+            r = run_once(args.bus, Path(d), args.iterations, paced, args.tick_us, args.amplifiers, args.timeout_us)
             s = r["plant"]
             print(f"{'paced 1/5 Mbit/s' if paced else 'unpaced (vcan)'}: 4 nodes x 256 channels, "
                   f"{args.iterations} iterations in {r['elapsed_s']:.2f} s = "
@@ -150,7 +156,7 @@ def main() -> int:
                   f"{s['enobufs_retries']} ENOBUFS retries; "
                   f"max answer backlog {1e3 * s['max_backlog_s']:.1f} ms, max rx lag "
                   f"{1e3 * s['max_rx_lag_s']:.1f} ms; channels: {r['iterations']}; "
-                  f"node errors: {r['node_errors'] or 'none'}")
+                  f"node errors: {r['node_errors'] or 'none'}; frames dropped by the nodes: {r['frames_dropped']}")
     return 0
 
 
