@@ -6,9 +6,10 @@ channels and the plant on vcan (run inside tests/e2e/vm/run):
 Every node gets 256 amplifiers (all channels driven at once), slew 65535 V/ms (ramps of a few
 us: the bus, not the amplifiers, sets the pace), tolerance 1 LSB and an iteration cap of N, so
 every channel runs exactly N iterations (reset, pulse, measure each; a parking pulse is not
-counted). Time per iteration = (time from START until no channel is active) / N, measured to
-the first Heartbeat with Active = 0 (coarse: heartbeats come every 100 ms) and to the kernel
-timestamp of the last channel's stop ChannelStatus (precise), paced to CAN FD 1/5 Mbit/s by the plant
+counted). Time per iteration = (time from START until no channel is active) / N, to the kernel
+receive timestamp of the first Heartbeat with Active = 0 (heartbeats come every 100 ms: up to
+100 ms / N late) and, with --stop-times, of the last channel's stop ChannelStatus, paced to
+CAN FD 1/5 Mbit/s by the plant
 (the bus time of 4 x (69 drive + 18 measurement) frames is 59 ms; goal <= 100 ms) or unpaced
 (vcan wall time). Also prints the plant's bus load and CPU per frame.
 """
@@ -36,7 +37,7 @@ SLEW = int(__import__("os").environ.get("BENCH_SLEW", "65535"))
 
 
 def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: int, amps: int,
-             timeout_us: int = 2_000_000) -> dict:
+             timeout_us: int = 2_000_000, stop_times: bool = False) -> dict:
     summary = tmp / "plant.json"
     extra = ["--summary-json", str(summary)] + ([] if paced else ["--unpaced"])
     procs = [h.start_plant(bus_name, tmp / "plant.log", nodes=NODES, channels=256, extra=extra)]
@@ -46,11 +47,10 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
             procs.append(h.start_node(bus_name, tmp / f"node{n}.log", node=n, channels=256,
                                       amplifiers=amps, tick_us=tick_us, table=table))
         p = protocol()
-        # ChannelStatus too: a channel reports when it stops, so the last stop (kernel receive
-        # timestamp) ends the run precisely; the idle Heartbeat (every 100 ms) is the coarse end
-        bus = open_bus(bus_name, can_filters=operator_filters(p, NODES, ("CommandAck", "Heartbeat", "NodeError",
-                                                                         "ChannelStatus")),
-                       rcvbuf=8 << 20)
+        # the idle Heartbeat (every 100 ms) ends the run; with stop_times also the last channel's
+        # stop ChannelStatus (precise, but decoding every status costs CPU next to the plant)
+        kinds = ("CommandAck", "Heartbeat", "NodeError") + (("ChannelStatus",) if stop_times else ())
+        bus = open_bus(bus_name, can_filters=operator_filters(p, NODES, kinds), rcvbuf=8 << 20)
         c = NodeClient(bus, channel_name=bus_name, proto=p, timeout=1.0)
         try:
             for n in NODES:
@@ -129,6 +129,9 @@ def main() -> int:
     ap.add_argument("--timeout-us", type=int, default=2_000_000,
                     help="node measurement timeout (2 s; a tiny one faults channels: late measurements "
                          "then flood NodeErrors, none may be dropped)")
+    ap.add_argument("--stop-times", action="store_true",
+                    help="also time the run to the last channel's stop ChannelStatus (the bench then "
+                         "decodes every status: more CPU in the VM)")
     ap.add_argument("--unpaced", action="store_true", help="only the unpaced run")
     ap.add_argument("--paced", action="store_true", help="only the paced run")
     args = ap.parse_args()
@@ -142,13 +145,15 @@ def main() -> int:
         modes = [True]
     with tempfile.TemporaryDirectory() as d:
         for paced in modes:
-            r = run_once(args.bus, Path(d), args.iterations, paced, args.tick_us, args.amplifiers, args.timeout_us)
+            r = run_once(args.bus, Path(d), args.iterations, paced, args.tick_us, args.amplifiers, args.timeout_us,
+                         args.stop_times)
             s = r["plant"]
             print(f"{'paced 1/5 Mbit/s' if paced else 'unpaced (vcan)'}: 4 nodes x 256 channels, "
                   f"{args.iterations} iterations in {r['elapsed_s']:.2f} s = "
-                  f"{r['per_iteration_ms']:.1f} ms per full-mirror iteration until the idle heartbeat, "
-                  f"{r['per_iteration_last_stop_ms']:.1f} ms until the last channel's stop status "
-                  f"(resets included; {args.amplifiers} amplifiers per node, "
+                  f"{r['per_iteration_ms']:.1f} ms per full-mirror iteration until the idle heartbeat"
+                  + (f", {r['per_iteration_last_stop_ms']:.1f} ms until the last channel's stop status"
+                     if args.stop_times else "") +
+                  f" (resets included; {args.amplifiers} amplifiers per node, "
                   f"node tick {args.tick_us} us); plant: {s['frames_rx']} rx + {s['frames_tx']} tx "
                   f"frames (+ {s['frames_other']} status/other frames accounted), {s['cpu_us_per_frame']:.1f} us CPU/frame, bus load "
                   f"{s['bus_load_percent']:.1f} %, bus time of all accounted frames "
