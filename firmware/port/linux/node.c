@@ -3,9 +3,10 @@
 
 static void on_tick(void *ctx, uint32_t now_us)
 {
-    /* Nothing to do here: the loop flushes the transmit side after every wake-up, and
-     * rm_can_poll_tx() ticks the core (rm_core_tick) whenever its last batch has been sent, so
-     * the core advances at least once per tick and never faster than the bus drains. */
+    /* Nothing to do here: the loop flushes the transmit side after every wake-up (this tick
+     * included), and rm_can_poll_tx() ticks the core (rm_core_tick) for as many segments as its
+     * buffer has room for, so the core advances at least once per tick and never faster than
+     * the bus drains. */
     (void)ctx;
     (void)now_us;
 }
