@@ -48,7 +48,7 @@ extern "C" {
 #define RM_Y_WIRE_MAX (((int32_t)1 << 21) - 1)
 #define RM_SENSOR_LOST RM_Y_WIRE_MIN
 
-/* Integer volts / micro-units to the formats (compile-time constants, no float). */
+/* Integer volts / micro-units to the formats (compile-time constants, no floating point). */
 #define RM_VOLTS(v) ((int32_t)((v) * RM_VOLT_ONE))
 #define RM_Y_MICRO(u) ((int32_t)(((int64_t)(u) * RM_Y_ONE + ((u) >= 0 ? 500000 : -500000)) / 1000000))
 

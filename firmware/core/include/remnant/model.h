@@ -1,4 +1,4 @@
-/* remnant core: the per-channel Preisach model (fixed point, no heap, no float).
+/* remnant core: the per-channel Preisach model (fixed point, no heap, no floating point).
  *
  * Continuous model. The weight is taken as a piecewise-constant density on the cells of the
  * RM_MODEL_LEVELS grid (table.h), so the Everett function is known exactly everywhere:
@@ -9,7 +9,7 @@
  * the diagonal; off-diagonal cells are exactly bilinear); for alpha, beta in the same cell,
  * E = d_I ((alpha - beta) / h)^2. E is therefore continuous and piecewise smooth, and so are the
  * model output and the remnant curve rho(A); rho' jumps only at grid nodes.
- * The exact reference for this model is a double-precision Preisach operator with that same
+ * The exact reference for this model is a full-precision (host-side) Preisach operator with that same
  * piecewise-constant density (a relay grid refined inside each cell converges to it).
  *
  * State: a bounded stack of the input's dominant alternating extrema p_0 = +-A_max (the last
