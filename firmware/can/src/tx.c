@@ -98,21 +98,27 @@ static uint16_t active_channels(const rm_core_t *core)
 
 /* 1: hold back a partial frame of `total` segments (the core had nothing more) for the
  * segments of a later tick, which fill it: at most RM_CAN_DRIVE_HOLD_US from when the glue first
- * held it, only while more channels are active than it holds segments (else nothing may come:
- * a lone channel, the ramps of an abort), never at shutdown. */
+ * held it, only while more channels are active than it holds segments and a channel in the
+ * middle of its drive has its next segment due within the wait (else nothing comes in time: a
+ * lone channel, slow ramps, the ramps of an abort), never at shutdown. */
 static int drive_hold(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uint16_t total)
 {
     if (total == 0U || total >= RM_CAN_SEGS_PER_FRAME || g->shutting_down) {
         return 0;
     }
-    return still_waiting(&g->hold_drive, now, RM_CAN_DRIVE_HOLD_US) && active_channels(core) > total;
+    if (!still_waiting(&g->hold_drive, now, RM_CAN_DRIVE_HOLD_US)) {
+        return 0;
+    }
+    const uint32_t left = RM_CAN_DRIVE_HOLD_US - (uint32_t)(now - g->hold_drive.since);
+    return active_channels(core) > total && rm_core_next_due(core, now) < left;
 }
 
 /* Picks the segments of the next frame from seg[0 .. seg_len) into pick[] (buffer indices, in
  * slot order); returns how many, 0 = hold everything for now.
  * Every segment shares the slew of seg[0] (a segment with another slew ends the scan). A
  * Measure = 1 segment is "free" when no earlier segment of its channel is still in the buffer
- * (else it stays behind that one, in buffer order, like the other segments).
+ * (else it stays behind that one, in buffer order, like the other segments); a segment after
+ * a measured one of its channel (an abort's ramp) waits for a later frame.
  *  - 15 free measured segments: a frame of them (a full Measurements answer);
  *  - fewer, waiting less than RM_CAN_DRIVE_HOLD_US, and 15 others: a frame of others (the
  *    measured ones wait for more of their kind);
@@ -121,11 +127,12 @@ static int drive_hold(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uin
 static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uint16_t *pick)
 {
     uint16_t meas[RM_CAN_SEGS_PER_FRAME], oth[RM_CAN_SEGS_PER_FRAME];
-    uint32_t seen[(RM_MAX_CHANNELS + 31) / 32];
+    uint32_t seen[(RM_MAX_CHANNELS + 31) / 32], mseen[(RM_MAX_CHANNELS + 31) / 32];
     uint16_t nm = 0, no = 0;
     const uint16_t slew = g->seg[0].slew;
 
     memset(seen, 0, sizeof seen);
+    memset(mseen, 0, sizeof mseen);
     for (uint16_t k = 0; k < g->seg_len; k++) {
         const rm_segment_t *s = &g->seg[k];
         if (s->slew != slew) {
@@ -134,7 +141,14 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
         const uint16_t c = s->channel < RM_MAX_CHANNELS ? s->channel : 0U;
         const uint32_t bit = (uint32_t)1U << (c & 31U);
         const int free_meas = s->measure != 0U && (seen[c >> 5] & bit) == 0U;
+        if (s->measure == 0U && (mseen[c >> 5] & bit) != 0U) {
+            seen[c >> 5] |= bit;
+            continue; /* after a measured segment of its channel (abort ramp): next frame */
+        }
         seen[c >> 5] |= bit;
+        if (s->measure != 0U) {
+            mseen[c >> 5] |= bit;
+        }
         if (free_meas) {
             if (nm < RM_CAN_SEGS_PER_FRAME) {
                 meas[nm++] = k;

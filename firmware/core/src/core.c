@@ -633,6 +633,26 @@ int rm_core_dirty_count(const rm_core_t *core)
     return n;
 }
 
+uint32_t rm_core_next_due(const rm_core_t *core, uint32_t now_us)
+{
+    uint32_t best = UINT32_MAX;
+    if (core == NULL) {
+        return best;
+    }
+    for (uint16_t i = 0; i < core->cfg.channels; i++) {
+        const rm_channel_t *ch = &core->ch[i];
+        if ((ch->flags & FL_AMP) == 0U || (ch->state != RM_STATE_RESET && ch->state != RM_STATE_PULSE) ||
+            ch->seg == 0U || ch->seg >= SEG_DONE) {
+            continue;
+        }
+        const uint32_t d = time_reached(now_us, ch->t_due) ? 0U : ch->t_due - now_us;
+        if (d < best) {
+            best = d;
+        }
+    }
+    return best;
+}
+
 int rm_core_status_urgent(const rm_core_t *core)
 {
     if (core == NULL) {

@@ -233,6 +233,10 @@ int rm_core_dirty_count(const rm_core_t *core);
  * holds statuses back for fuller frames pops these before ticking. */
 int rm_core_status_urgent(const rm_core_t *core);
 
+/* Microseconds from now_us until the next segment of a channel in the middle of its drive is
+ * due (0: due now), UINT32_MAX if no channel is (a port may hold a partial frame that long). */
+uint32_t rm_core_next_due(const rm_core_t *core, uint32_t now_us);
+
 /* Node summary for the heartbeat. */
 int rm_core_summary(const rm_core_t *core, rm_node_summary_t *out);
 

@@ -26,8 +26,9 @@
  *   at most one segment in a batch (apart from an abort ramp before its reset), and segments
  *   left from an earlier batch always go first, so each channel's segments keep their order.
  *   A partial frame (the core has nothing more due) waits for the segments of a later tick
- *   for at most RM_CAN_DRIVE_HOLD_US, and only while other channels are active (they will
- *   have segments); a lone channel, abort ramps and the shutdown are never held.
+ *   for at most RM_CAN_DRIVE_HOLD_US, and only while other channels are active and one has
+ *   its next segment due within that wait (rm_core_next_due); a lone channel, slow ramps,
+ *   abort ramps and the shutdown are never held.
  * Status packing: a ChannelStatus frame goes out when 7 statuses are waiting, when the oldest
  *   has waited RM_CAN_STATUS_HOLD_US, when no channel is active any more, or at shutdown; a
  *   channel's slot carries its latest status (coalesced).
