@@ -1,6 +1,6 @@
 /* remnant core: the node controller for up to RM_MAX_CHANNELS channels.
  *
- * Passive library (libcanard style): no heap, no float, no I/O, no clock, no mutable globals.
+ * Passive library (libcanard style): no heap, no floating point, no I/O, no clock, no mutable globals.
  * All state lives in the rm_core_t the caller owns (static, ~RM_MAX_CHANNELS * sizeof(rm_channel_t)).
  * Not thread safe: call every function from one context.
  *

@@ -1,6 +1,6 @@
 /* remnant CAN glue: frames <-> the controller core (firmware/core), portable.
  *
- * No I/O, no heap, no clock, no float, no mutable globals: all state is in the rm_can_glue_t
+ * No I/O, no heap, no clock, no floating point, no mutable globals: all state is in the rm_can_glue_t
  * the caller owns; time (microseconds, wrapping uint32) comes in as an argument. A port (Linux
  * SocketCAN, an MCU's CAN FD driver) feeds every received frame to rm_can_handle_frame() and
  * sends what rm_can_poll_tx() gives it, as CAN FD frames with bit-rate switch.
