@@ -36,6 +36,10 @@ enum {
     RM_ERR_STATE = 18        /* operation not valid in the channel's current state */
 };
 
+/* Human-readable text of an error code, negated or not (the schema's text of the wire code;
+ * "no error" for 0, "unknown error" for a code the wire does not know). Never NULL. */
+const char *rm_core_strerror(int err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -90,6 +90,14 @@ void rm_table_put_header(uint8_t *blob, int32_t a_max, int32_t gain, int32_t off
 void rm_table_put_value(uint8_t *blob, unsigned i, unsigned j, int32_t f);
 void rm_table_put_crc(uint8_t *blob, size_t len);
 
+/* The built-in default table: a uniform Preisach density on the RM_MODEL_LEVELS grid
+ * (F[i][j] = ((i - j) / (n - 1))^2, rounded), A_max Q20.11 in [1 V, RM_A_MAX_LIMIT], gain 1,
+ * offset 0. Writes the RM_TABLE_BLOB_BYTES blob into blob (4-byte aligned, size >=
+ * RM_TABLE_BLOB_BYTES; it may then be copied to flash) and, if out != NULL, a view of it
+ * (rm_table_from_blob). 0, -RM_ERR_INVALID_ARGUMENT (NULL blob, size too small),
+ * -RM_ERR_BLOB_A_MAX, -RM_ERR_BLOB_ALIGNMENT. */
+int rm_table_build_uniform(uint8_t *blob, size_t size, int32_t a_max, rm_table_t *out);
+
 /* F[i][j] (j <= i < levels), Q1.30. No range check (internal hot path). */
 static inline int32_t rm_table_at(const rm_table_t *t, unsigned i, unsigned j)
 {
