@@ -1,0 +1,43 @@
+# The wire contract: protocol/gen.py turns schema.toml into the C wire header and integer codec
+# (not committed: generated here at build time) and the LCM telemetry types.
+# remnant_wire: static library of the codec, include dir PUBLIC; same warnings as the firmware.
+# `cmake --install` hands header, source and schema to an MCU project (include/,
+# share/remnant/protocol/).
+find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter)  # tomllib
+
+set(RM_WIRE_GEN ${CMAKE_CURRENT_SOURCE_DIR}/gen.py)
+set(RM_WIRE_SCHEMA ${CMAKE_CURRENT_SOURCE_DIR}/schema.toml)
+set(RM_WIRE_OUT ${CMAKE_BINARY_DIR}/protocol)
+set(RM_WIRE_HEADER ${RM_WIRE_OUT}/include/remnant_wire.h)
+set(RM_WIRE_SOURCE ${RM_WIRE_OUT}/src/remnant_wire.c)
+
+add_custom_command(
+  OUTPUT ${RM_WIRE_HEADER} ${RM_WIRE_SOURCE}
+  COMMAND Python3::Interpreter ${RM_WIRE_GEN} --schema ${RM_WIRE_SCHEMA} --c-dir ${RM_WIRE_OUT}
+  DEPENDS ${RM_WIRE_GEN} ${RM_WIRE_SCHEMA}
+  COMMENT "protocol/gen.py: remnant_wire.h, remnant_wire.c"
+  VERBATIM)
+
+set(RM_WIRE_WARNINGS -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)
+
+add_library(remnant_wire STATIC ${RM_WIRE_SOURCE} ${RM_WIRE_HEADER})
+target_include_directories(remnant_wire PUBLIC
+  $<BUILD_INTERFACE:${RM_WIRE_OUT}/include>
+  $<INSTALL_INTERFACE:include>)
+target_compile_options(remnant_wire PRIVATE ${RM_WIRE_WARNINGS})
+set_target_properties(remnant_wire PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+
+install(FILES ${RM_WIRE_HEADER} DESTINATION include COMPONENT wire)
+install(FILES ${RM_WIRE_SOURCE} ${RM_WIRE_SCHEMA} ${CMAKE_CURRENT_SOURCE_DIR}/remnant.dbc
+        DESTINATION share/remnant/protocol COMPONENT wire)
+install(TARGETS remnant_wire ARCHIVE DESTINATION lib COMPONENT wire)
+
+# remnant_wire_nofp: the same codec with -mgeneral-regs-only (x86-64 gcc), so a floating-point
+# use in the generated C is a build error; part of `all`.
+add_library(remnant_wire_nofp STATIC ${RM_WIRE_SOURCE})
+target_include_directories(remnant_wire_nofp PUBLIC ${RM_WIRE_OUT}/include)
+target_compile_options(remnant_wire_nofp PRIVATE ${RM_WIRE_WARNINGS})
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_compile_options(remnant_wire_nofp PRIVATE -mgeneral-regs-only)
+endif()
+set_target_properties(remnant_wire_nofp PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
