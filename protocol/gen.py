@@ -1063,8 +1063,120 @@ class Param:
 
 
 # ------------------------------------------------------------------------------------ DBC
+DBC_NS = ("NS_DESC_ CM_ BA_DEF_ BA_ VAL_ CAT_DEF_ CAT_ FILTER BA_DEF_DEF_ EV_DATA_ ENVVAR_DATA_ "
+          "SGTYPE_ SGTYPE_VAL_ BA_DEF_SGTYPE_ BA_SGTYPE_ SIG_TYPE_REF_ VAL_TABLE_ SIG_GROUP_ "
+          "SIG_VALTYPE_ SIGTYPE_VALTYPE_ BO_TX_BU_ BA_DEF_REL_ BA_REL_ BA_DEF_DEF_REL_ BU_SG_REL_ "
+          "BU_EV_REL_ BU_BO_REL_ SG_MUL_VAL_").split()
+# Vector's frame formats; 14 = StandardCAN_FD (every remnant frame: 11-bit id, FD, BRS)
+VFRAME_FORMATS = (["StandardCAN", "ExtendedCAN", "reserved", "J1939PG"] + ["reserved"] * 10
+                  + ["StandardCAN_FD", "ExtendedCAN_FD"])
+VFRAME_STANDARD_FD = 14
+
+
+@dataclass
+class DbcSignal:
+    name: str
+    field: Field
+    start: int
+    slot: int | None = None  # slot index of a slot field
+
+
+def dbc_signals(m: Message) -> list[DbcSignal]:
+    out = [DbcSignal(f.name, f, f.start) for f in m.fields]
+    if m.slots:
+        for k in range(m.slots.count):
+            out += [DbcSignal(f"{m.slots.prefix}{k}_{f.name}", f, f.start + k * m.slots.bits, k)
+                    for f in m.slots.fields]
+    return out
+
+
+def dbc_num(raw: int, scale: Fraction) -> str:
+    return str(raw) if scale == 1 else repr(float(raw * scale))
+
+
+def dbc_str(text: str) -> str:
+    return '"' + text.replace('"', "'") + '"'
+
+
 def render_dbc(s: Schema, node: int = 0) -> str:
-    raise NotImplementedError("DBC writer: next step")
+    """The DBC, by hand (no cantools): messages at node `node`'s identifiers, CAN FD + BRS."""
+    o = []
+    w = o.append
+    w(f'VERSION "{s.version}"')
+    w("")
+    w("")
+    w("NS_ : ")
+    o += [f"\t{n}" for n in DBC_NS]
+    w("")
+    w("BS_:")
+    w("")
+    w(f"BU_: {' '.join(s.nodes)}")
+    w("")
+    sigs = {m.name: dbc_signals(m) for m in s.messages}
+    ident = {m.name: m.base + node for m in s.messages}
+    for m in s.messages:
+        w("")
+        w(f"BO_ {ident[m.name]} {m.name}: {m.length} {m.senders[0] if m.senders else 'Vector__XXX'}")
+        recv = ",".join(m.receivers) or "Vector__XXX"
+        for g in sigs[m.name]:
+            f = g.field
+            w(f" SG_ {g.name} : {g.start}|{f.bits}@1{'-' if f.signed else '+'} "
+              f"({dbc_num(1, f.scale)},0) [{dbc_num(f.min, f.scale)}|{dbc_num(f.max, f.scale)}] "
+              f"{dbc_str(f.unit)} {recv}")
+    w("")
+    for m in s.messages:
+        if len(m.senders) > 1:
+            w(f"BO_TX_BU_ {ident[m.name]} : {','.join(m.senders)};")
+    w("")
+    w("")
+    for n, doc in s.nodes.items():
+        if doc:
+            w(f"CM_ BU_ {n} {dbc_str(doc)};")
+    mask = s.node_mask
+    where = ("its node-0 identifier" if node == 0 else f"node {node}'s identifier (base + {node})")
+    rule = (f"Listed at {where}: ID = base + node, the low {s.node_bits} bits carry the node "
+            f"(0..{mask}); receivers mask them off.")
+    for m in s.messages:
+        w(f"CM_ BO_ {ident[m.name]} {dbc_str(f'{m.doc} {rule}'.strip())};")
+        for g in sigs[m.name]:
+            f = g.field
+            text = " ".join(x for x in (f.doc, f.format.doc if f.format and f.format.name != "int"
+                                        else "") if x)
+            if text:
+                w(f"CM_ SG_ {ident[m.name]} {g.name} {dbc_str(text)};")
+    attrs = [
+        ('BA_DEF_  "BusType" STRING ;', 'BA_DEF_DEF_  "BusType" "";', 'BA_ "BusType" "CAN FD";'),
+        ('BA_DEF_  "DBName" STRING ;', 'BA_DEF_DEF_  "DBName" "";',
+         f'BA_ "DBName" "remnant{"" if node == 0 else f"_node{node}"}";'),
+        ('BA_DEF_  "ProtocolVersion" INT 0 255;', 'BA_DEF_DEF_  "ProtocolVersion" 0;',
+         f'BA_ "ProtocolVersion" {s.version};'),
+        (f'BA_DEF_  "Baudrate" INT 1 {max(1000000, s.nominal_bitrate)};',
+         'BA_DEF_DEF_  "Baudrate" 500000;', f'BA_ "Baudrate" {s.nominal_bitrate};'),
+        (f'BA_DEF_  "BaudrateCANFD" INT 1 {max(16000000, s.data_bitrate)};',
+         'BA_DEF_DEF_  "BaudrateCANFD" 2000000;', f'BA_ "BaudrateCANFD" {s.data_bitrate};'),
+        ('BA_DEF_ BO_  "CANFD_BRS" ENUM  "0","1";', 'BA_DEF_DEF_  "CANFD_BRS" "1";', None),
+        ('BA_DEF_ BO_  "GenMsgCycleTime" INT 0 65535;', 'BA_DEF_DEF_  "GenMsgCycleTime" 0;', None),
+        ('BA_DEF_ BO_  "VFrameFormat" ENUM  ' + ",".join(f'"{x}"' for x in VFRAME_FORMATS) + ";",
+         'BA_DEF_DEF_  "VFrameFormat" "StandardCAN";', None),
+    ]
+    o += [a[0] for a in attrs] + [a[1] for a in attrs] + [a[2] for a in attrs if a[2]]
+    for m in s.messages:
+        w(f'BA_ "CANFD_BRS" BO_ {ident[m.name]} 1;')
+        w(f'BA_ "VFrameFormat" BO_ {ident[m.name]} {VFRAME_STANDARD_FD};')
+        if m.cycle_ms:
+            w(f'BA_ "GenMsgCycleTime" BO_ {ident[m.name]} {m.cycle_ms};')
+    named = {}
+    for x in s.sentinels:
+        if x.signal:
+            named.setdefault(x.signal, []).append((x.value, x.label))
+    for m in s.messages:
+        for g in sigs[m.name]:
+            f = g.field
+            pairs = [(v.value, v.name) for v in s.enums[f.enum].values] if f.enum else []
+            pairs += named.get(f"{m.name}.{f.name}", [])
+            if pairs:
+                w(f"VAL_ {ident[m.name]} {g.name} " + " ".join(f'{v} "{n}"' for v, n in pairs) + " ;")
+    return "\n".join(o) + "\n"
 
 
 # ------------------------------------------------------------------------------------ LCM
@@ -1074,12 +1186,7 @@ def render_lcm(s: Schema) -> dict[str, str]:
 
 # ------------------------------------------------------------------------------------ CLI
 def committed_outputs(s: Schema) -> dict[Path, str]:
-    out = {WIRE_PY_PATH: render_python(s)}
-    try:
-        out[DBC_PATH] = render_dbc(s)
-    except NotImplementedError:
-        pass
-    return out
+    return {DBC_PATH: render_dbc(s), WIRE_PY_PATH: render_python(s)}
 
 
 def write_tree(root: Path, files: dict[str, str]):

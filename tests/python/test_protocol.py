@@ -1,145 +1,221 @@
-"""protocol/remnant.dbc: loads in cantools, matches docs/architecture.md, is up to date."""
+"""protocol/gen.py: the committed DBC and wire.py are its output, the DBC loads in cantools strict
+mode and agrees with wire.py and the schema, node-N DBCs decode without a mask, and a broken
+schema is refused with a one-line message."""
 from __future__ import annotations
 
 import importlib.util
+import subprocess
 import sys
 from pathlib import Path
 
 import cantools
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-DBC = ROOT / "protocol" / "remnant.dbc"
+from remnant import wire
 
-# base id, name, DLC: docs/architecture.md's table
-EXPECTED = [
-    (0x020, "NodeCommand", 12),
-    (0x030, "CommandAck", 8),
-    (0x040, "SetTargets", 64),
-    (0x100, "DriveSegments", 64),
-    (0x110, "Measurements", 64),
-    (0x200, "ChannelStatus", 64),
-    (0x300, "NodeError", 8),
-    (0x700, "Heartbeat", 16),
-]
+ROOT = Path(__file__).resolve().parents[2]
+GEN = ROOT / "protocol" / "gen.py"
+SCHEMA = ROOT / "protocol" / "schema.toml"
+DBC = ROOT / "protocol" / "remnant.dbc"
 
 
 def load_gen():
-    spec = importlib.util.spec_from_file_location("gen_dbc", ROOT / "protocol" / "gen_dbc.py")
+    spec = importlib.util.spec_from_file_location("remnant_protocol_gen", GEN)
     mod = importlib.util.module_from_spec(spec)
-    sys.modules["gen_dbc"] = mod
+    sys.modules[spec.name] = mod  # dataclasses look the module up
     spec.loader.exec_module(mod)
     return mod
 
 
+gen = load_gen()
+
+
+def run_gen(*args):
+    return subprocess.run([sys.executable, str(GEN), *map(str, args)], capture_output=True,
+                          text=True)
+
+
+@pytest.fixture(scope="module")
+def schema():
+    return gen.load_schema(SCHEMA)
+
+
 @pytest.fixture(scope="module")
 def db():
-    return cantools.database.load_file(str(DBC), frame_id_mask=0x7F0)
+    return cantools.database.load_file(str(DBC), strict=True)
 
 
-def test_messages_ids_and_lengths(db):
-    got = [(m.frame_id, m.name, m.length) for m in db.messages]
-    assert sorted(got) == sorted(EXPECTED)
+def test_committed_outputs_are_generated():
+    r = run_gen("--check")
+    assert r.returncode == 0, r.stdout + r.stderr
 
 
-def test_every_message_is_fd_with_brs_and_standard_id(db):
+def test_check_reports_a_stale_output(tmp_path):
+    text = SCHEMA.read_text()
+    old = '{ name = "SAFE_SECANT", value = 3,'
+    assert old in text
+    edited = tmp_path / "schema.toml"
+    edited.write_text(text.replace(old, '{ name = "FIFTH", value = 4 },\n  ' + old))
+    r = run_gen("--schema", edited, "--check")
+    assert r.returncode == 1
+    assert '+VAL_ 32 Law 0 "BASELINE" 1 "NEWTON" 2 "SECANT" 4 "FIFTH" 3' in r.stdout
+    assert "FIFTH = 4" in r.stdout  # wire.py too
+    assert "out of date" in r.stderr
+
+
+def test_messages_fd_brs_at_node0_ids(db, schema):
     assert db.dbc.attributes["BusType"].value == "CAN FD"
+    assert db.dbc.attributes["ProtocolVersion"].value == wire.PROTOCOL_VERSION == 2
+    assert db.dbc.attributes["Baudrate"].value == wire.NOMINAL_BITRATE
+    assert db.dbc.attributes["BaudrateCANFD"].value == wire.DATA_BITRATE
+    assert len(db.messages) == len(schema.messages)
     for m in db.messages:
-        assert m.is_fd, m.name
-        assert not m.is_extended_frame, m.name
+        assert m.is_fd and not m.is_extended_frame, m.name
         assert m.dbc.attributes["CANFD_BRS"].value == 1, m.name
-        assert m.frame_id & 0x00F == 0, f"{m.name} must be listed at its node-0 id"
-        assert m.comment and "low 4 bits" in m.comment
+        assert m.dbc.attributes["VFrameFormat"].value == 14, m.name  # StandardCAN_FD
+        assert m.frame_id & wire.NODE_MASK == 0, m.name
+        assert "low 4 bits carry the node" in m.comment
+    assert db.get_message_by_name("Heartbeat").cycle_time == wire.HEARTBEAT_MS
 
 
-def test_signals_fit_dlc_and_do_not_overlap(db):
-    for m in db.messages:
-        used = set()
-        for s in m.signals:
-            assert s.byte_order == "little_endian", (m.name, s.name)
-            bits = set(range(s.start, s.start + s.length))
-            assert max(bits) < 8 * m.length, (m.name, s.name)
-            assert not bits & used, (m.name, s.name)
-            used |= bits
+def test_wire_agrees_with_dbc(db, schema):
+    prefix = {m.name: m.slots.prefix for m in schema.messages if m.slots}
+    assert {m.name for m in db.messages} == set(wire.MESSAGE_NAMES.values()) == set(wire.LENGTHS)
+    for msg, name in wire.MESSAGE_NAMES.items():
+        m = db.get_message_by_name(name)
+        assert m.frame_id == int(msg) and m.length == wire.LENGTHS[name], name
+        expected = set()
+        for field in wire.FIELDS[name].values():
+            slots = range(wire.SLOTS[name]) if field.slot else [None]
+            for k in slots:
+                sname = field.name if k is None else f"{prefix[name]}{k}_{field.name}"
+                s = m.get_signal_by_name(sname)
+                start = field.start + (k or 0) * wire.SLOT_BITS.get(name, 0)
+                assert (s.start, s.length, s.is_signed) == (start, field.bits, field.signed), sname
+                assert s.scale == field.scale and (s.unit or "") == field.unit, sname
+                assert s.minimum == field.min_raw * field.scale, sname
+                assert s.maximum == field.max_raw * field.scale, sname
+                assert s.byte_order == "little_endian"
+                expected.add(sname)
+        assert {s.name for s in m.signals} == expected, name
 
 
-@pytest.mark.parametrize("name,prefix,slots,fields", [
-    ("SetTargets", "Tgt", 15, {"Channel": (10, False), "Target": (22, True)}),
-    ("DriveSegments", "Seg", 15,
-     {"Channel": (10, False), "Measure": (1, False), "Voltage": (21, True)}),
-    ("Measurements", "Meas", 15, {"Channel": (10, False), "Remnant": (22, True)}),
-    ("ChannelStatus", "Ch", 7,
-     {"Channel": (10, False), "State": (3, False), "StopReason": (3, False), "Law": (2, False),
-      "Iteration": (8, False), "Amplitude": (21, True), "Error": (22, True)}),
-])
-def test_repeated_slots(db, name, prefix, slots, fields):
-    m = db.get_message_by_name(name)
-    for k in range(slots):
-        for field, (length, signed) in fields.items():
-            s = m.get_signal_by_name(f"{prefix}{k}_{field}")
-            assert (s.length, s.is_signed) == (length, signed), s.name
-    with pytest.raises(KeyError):
-        m.get_signal_by_name(f"{prefix}{slots}_Channel")
-
-
-def test_units_and_scales(db):
+def test_version_2_layout(db):
+    """docs/wire-contract-spec.md, 'Wire changes in protocol version 2'."""
+    assert wire.LENGTHS["Heartbeat"] == 20 and wire.FIELDS["Heartbeat"]["AMax"].bits == 32
+    assert wire.FIELDS["Heartbeat"]["AMax"].scale == wire.VOLT_SCALE == 2.0 ** -11
+    law = db.get_message_by_name("ChannelStatus").get_signal_by_name("Ch6_Law")
+    assert law.length == 4
     v = db.get_message_by_name("DriveSegments").get_signal_by_name("Seg3_Voltage")
-    assert v.scale == 1 / 2048 and v.unit == "V"
-    for msg, sname in [("SetTargets", "Tgt0_Target"), ("Measurements", "Meas14_Remnant"),
-                       ("ChannelStatus", "Ch6_Error")]:
-        s = db.get_message_by_name(msg).get_signal_by_name(sname)
-        assert s.scale == 2.0 ** -20 and s.unit == "FS", sname
-        assert s.comment and "2^-20" in s.comment
-    assert db.get_message_by_name("DriveSegments").get_signal_by_name("Slew").unit == "V/ms"
-    assert db.get_message_by_name("Heartbeat").cycle_time == 100
+    assert v.scale == wire.AFRAC_SCALE == 2.0 ** -19 and v.unit == "A_max"
+    assert (v.minimum, v.maximum) == (-1.0, 1.0)
+    detail = db.get_message_by_name("CommandAck").get_signal_by_name("Detail")
+    assert detail.is_signed and detail.length == 32
+    assert wire.Opcode.GET_PARAM == 9 and wire.ParamId.A_MAX == 36 and wire.PARAMS["a_max"].readonly
 
 
-def test_value_tables(db):
-    op = db.get_message_by_name("NodeCommand").get_signal_by_name("Opcode").choices
-    assert {int(k): str(v) for k, v in op.items()} == {
-        1: "START", 2: "STOP", 3: "ABORT", 4: "QUERY", 5: "SELECT_LAW", 6: "SET_PARAM",
-        7: "SET_TARGET_ALL", 8: "CLEAR_FAULT", 64: "SET_TARGETS"}
-    law = db.get_message_by_name("NodeCommand").get_signal_by_name("Law").choices
-    assert [str(law[i]) for i in range(4)] == ["BASELINE", "NEWTON", "SECANT", "SAFE_SECANT"]
-    cs = db.get_message_by_name("ChannelStatus")
-    assert [str(cs.get_signal_by_name("Ch0_State").choices[i]) for i in range(7)] == [
-        "IDLE", "RESET", "PULSE", "AWAIT_MEASUREMENT", "UPDATE", "HOLD", "FAULT"]
-    assert [str(cs.get_signal_by_name("Ch6_StopReason").choices[i]) for i in range(6)] == [
-        "NONE", "CONVERGED", "ITERATION_CAP", "UNREACHABLE", "FAULT", "STOPPED"]
-    res = db.get_message_by_name("CommandAck").get_signal_by_name("Result").choices
-    assert all(int(k) <= 0 for k in res)
-    assert str(res[-14]) == "BAD_CHANNEL" and str(res[-32]) == "BAD_LENGTH"
+def test_every_enum_is_a_value_table(db, schema):
+    checked = 0
+    for m in schema.messages:
+        dm = db.get_message_by_name(m.name)
+        for g in gen.dbc_signals(m):
+            if g.field.enum:
+                want = {v.value: v.name for v in schema.enums[g.field.enum].values}
+                got = {int(k): str(v) for k, v in dm.get_signal_by_name(g.name).choices.items()}
+                assert got == want, g.name
+                assert want == {int(x): x.name for x in getattr(wire, g.field.enum)}
+                checked += 1
+    assert checked == 7 + 7 * 3  # NodeCommand, CommandAck, NodeError, Heartbeat; 7 status slots
+    param = db.get_message_by_name("NodeCommand").get_signal_by_name("ParamId").choices
+    assert {int(k): str(v) for k, v in param.items()} == {
+        p.id: p.name.upper() for p in wire.PARAMS.values()}
 
 
-def test_node_in_id_lookup(db):
-    for base, name, _ in EXPECTED:
-        for node in (0, 5, 15):
-            assert db.get_message_by_frame_id(base + node).name == name
+def test_sentinels_are_named(db):
+    ch = db.get_message_by_name("NodeError").get_signal_by_name("Channel").choices
+    assert str(ch[wire.CHANNEL_NONE]) == "CHANNEL_NONE" and wire.CHANNEL_NONE == 0xFFFF
+    meas = db.get_message_by_name("Measurements")
+    for k in range(wire.SLOTS["Measurements"]):
+        choices = meas.get_signal_by_name(f"Meas{k}_Remnant").choices
+        assert str(choices[wire.REMNANT_SENSOR_LOST]) == "SENSOR_LOST"
+    assert wire.REMNANT_SENSOR_LOST == -(1 << 21)
 
 
-def test_roundtrip_full_frames(db):
-    m = db.get_message_by_name("DriveSegments")
-    values = {"Count": 15, "Seq": 200, "Slew": 1000}
-    for k in range(15):
-        values[f"Seg{k}_Channel"] = 1023 - k
-        values[f"Seg{k}_Measure"] = k % 2
-        values[f"Seg{k}_Voltage"] = (-512.0 if k == 0 else (k - 7) * 70.25)
-    data = m.encode(values)
-    assert len(data) == 64
-    back = m.decode(data, decode_choices=False)
+def test_node5_dbc_decodes_without_mask(tmp_path, db):
+    out = tmp_path / "node5.dbc"
+    r = run_gen("--dbc-node", 5, "--dbc", out)
+    assert r.returncode == 0, r.stderr
+    db5 = cantools.database.load_file(str(out), strict=True)
+    assert sorted(m.frame_id for m in db5.messages) == sorted(m + 5 for m in wire.Message)
+    values = {"Count": 2, "Seq": 7, "Slew": 100}
+    for k in range(wire.SLOTS["DriveSegments"]):
+        values |= {f"Seg{k}_Channel": k, f"Seg{k}_Measure": k % 2, f"Seg{k}_Voltage": -0.5 + k / 64}
+    data = db.get_message_by_name("DriveSegments").encode(values)
+    back = db5.decode_message(wire.Message.DRIVE_SEGMENTS + 5, data, decode_choices=False)
     assert back == pytest.approx(values)
-    cs = db.get_message_by_name("ChannelStatus")
-    values = {"Count": 7}
-    for k in range(7):
-        values.update({f"Ch{k}_Channel": k * 100, f"Ch{k}_State": 6 - k % 7,
-                       f"Ch{k}_StopReason": k % 6, f"Ch{k}_Law": k % 4,
-                       f"Ch{k}_Iteration": 255 - k, f"Ch{k}_Amplitude": 511.0 - k,
-                       f"Ch{k}_Error": -2.0 + k * 0.5})
-    assert cs.decode(cs.encode(values), decode_choices=False) == pytest.approx(values)
+    assert "node 5's identifier" in db5.get_message_by_name("Heartbeat").comment
 
 
-def test_committed_files_are_generated():
-    gen = load_gen()
-    for path, text in gen.outputs().items():
-        assert path.read_text() == text, (
-            f"{path.relative_to(ROOT)} is stale: run .venv/bin/python protocol/gen_dbc.py")
+def test_node_dbc_rejects_a_node_outside_the_range(tmp_path):
+    r = run_gen("--dbc-node", 16, "--dbc", tmp_path / "x.dbc")
+    assert r.returncode == 2 and "outside 0..15" in r.stderr
+
+
+def test_masked_lookup_still_works():
+    db = cantools.database.load_file(str(DBC), frame_id_mask=wire.BASE_MASK)
+    for msg, name in wire.MESSAGE_NAMES.items():
+        for node in (0, 5, 15):
+            assert db.get_message_by_frame_id(msg + node).name == name
+
+
+def test_params_convert_physical_units():
+    tol = wire.PARAMS["tol"]
+    assert tol.to_raw(1e-3) == 1049 == tol.default_raw and tol.unit == "FS"
+    assert wire.PARAMS_BY_ID[wire.ParamId.TIMEOUT_US].name == "timeout_us"
+    assert wire.PARAMS["offset"].to_raw(-1.5 * 2 ** -20) == -2  # half away from zero
+    assert wire.PARAMS["a0"].to_physical(wire.PARAMS["a0"].to_raw(50.0)) == 50.0
+    with pytest.raises(ValueError, match=r"a0 = 3000 V is outside \[.*, 2000\] V"):
+        wire.PARAMS["a0"].to_raw(3000)
+    with pytest.raises(ValueError, match="finite"):
+        wire.PARAMS["gain"].to_raw(float("nan"))
+    assert set(wire.PARAMS_BY_ID) == {int(p) for p in wire.ParamId}
+
+
+def test_enum_docs():
+    assert wire.ENUM_DOCS[wire.Error][wire.Error.BAD_PARAM].startswith("unknown parameter")
+    assert set(wire.ENUM_DOCS) == {getattr(wire, e) for e in gen.load_schema(SCHEMA).enums}
+
+
+# (what to replace, by what, a phrase of the one-line error)
+BROKEN = [
+    ("length = 20", "length = 16", "more than its length"),
+    ("count = 7\nbits = 72", "count = 7\nbits = 64", "more than the slot's 64"),
+    ('{ name = "SAFE_SECANT", value = 3,', '{ name = "SAFE_SECANT", value = 16,',
+     "value SAFE_SECANT = 16 does not fit 4 unsigned bits"),
+    ('{ name = "SECANT", value = 2,', '{ name = "NEWTON", value = 2,', "duplicate value name 'NEWTON'"),
+    ("id = 36", "id = 35", "duplicate parameter id 35"),
+    ("max = 1.0\ndefault = 1e-3", "max = 1.0\ndefault = 2.0", "default 2.0 outside min..max"),
+    ("max = 2147483647\ndefault = 1000000", "max = 4294967295\ndefault = 1000000",
+     "does not fit the 32-bit signed Value"),
+    ('name = "ChannelFirst", bits = 16, max = 1023', 'name = "ChannelFirst", bits = 16, max = 70000',
+     "max = 70000 does not fit 16 unsigned bits"),
+    ("base = 0x030", "base = 0x020", "duplicate message base"),
+    ("base = 0x030", "base = 0x031", "must be a multiple of 16"),
+    ('enum = "StopReason", doc = "Why', 'enum = "Stop", doc = "Why', "unknown enum 'Stop'"),
+    ('name = "Seq", bits = 8, doc = "Sequence number chosen',
+     'name = "Opcode", bits = 8, doc = "Sequence number chosen', "duplicate field name 'Opcode'"),
+    ("[protocol]", "[protocol", "cannot read"),
+]
+
+
+@pytest.mark.parametrize("old,new,phrase", BROKEN, ids=[b[2] for b in BROKEN])
+def test_broken_schema_is_refused(tmp_path, old, new, phrase):
+    text = SCHEMA.read_text()
+    assert old in text, "the schema changed: update this case"
+    broken = tmp_path / "schema.toml"
+    broken.write_text(text.replace(old, new, 1))
+    r = run_gen("--schema", broken, "--c-dir", tmp_path / "c")
+    assert r.returncode == 1
+    assert phrase in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not (tmp_path / "c").exists()
