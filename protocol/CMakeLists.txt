@@ -17,6 +17,20 @@ add_custom_command(
   DEPENDS ${RM_WIRE_GEN} ${RM_WIRE_SCHEMA}
   COMMENT "protocol/gen.py: remnant_wire.h, remnant_wire.c"
   VERBATIM)
+# One target owns the generation, so the two libraries below never run it twice in parallel.
+add_custom_target(remnant_wire_sources DEPENDS ${RM_WIRE_HEADER} ${RM_WIRE_SOURCE})
+
+# The LCM telemetry types (package remnant_lcm), one .lcm per type; a stamp because their names
+# come from the schema.
+set(RM_WIRE_LCM_DIR ${RM_WIRE_OUT}/lcm)
+add_custom_command(
+  OUTPUT ${RM_WIRE_OUT}/lcm.stamp
+  COMMAND Python3::Interpreter ${RM_WIRE_GEN} --schema ${RM_WIRE_SCHEMA} --lcm-dir ${RM_WIRE_LCM_DIR}
+  COMMAND ${CMAKE_COMMAND} -E touch ${RM_WIRE_OUT}/lcm.stamp
+  DEPENDS ${RM_WIRE_GEN} ${RM_WIRE_SCHEMA}
+  COMMENT "protocol/gen.py: LCM types in protocol/lcm"
+  VERBATIM)
+add_custom_target(remnant_lcm_types ALL DEPENDS ${RM_WIRE_OUT}/lcm.stamp)
 
 set(RM_WIRE_WARNINGS -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)
 
@@ -25,11 +39,13 @@ target_include_directories(remnant_wire PUBLIC
   $<BUILD_INTERFACE:${RM_WIRE_OUT}/include>
   $<INSTALL_INTERFACE:include>)
 target_compile_options(remnant_wire PRIVATE ${RM_WIRE_WARNINGS})
+add_dependencies(remnant_wire remnant_wire_sources)
 set_target_properties(remnant_wire PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 
 install(FILES ${RM_WIRE_HEADER} DESTINATION include COMPONENT wire)
 install(FILES ${RM_WIRE_SOURCE} ${RM_WIRE_SCHEMA} ${CMAKE_CURRENT_SOURCE_DIR}/remnant.dbc
         DESTINATION share/remnant/protocol COMPONENT wire)
+install(DIRECTORY ${RM_WIRE_LCM_DIR}/ DESTINATION share/remnant/protocol/lcm COMPONENT wire)
 install(TARGETS remnant_wire ARCHIVE DESTINATION lib COMPONENT wire)
 
 # remnant_wire_nofp: the same codec with -mgeneral-regs-only (x86-64 gcc), so a floating-point
@@ -37,6 +53,7 @@ install(TARGETS remnant_wire ARCHIVE DESTINATION lib COMPONENT wire)
 add_library(remnant_wire_nofp STATIC ${RM_WIRE_SOURCE})
 target_include_directories(remnant_wire_nofp PUBLIC ${RM_WIRE_OUT}/include)
 target_compile_options(remnant_wire_nofp PRIVATE ${RM_WIRE_WARNINGS})
+add_dependencies(remnant_wire_nofp remnant_wire_sources)
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   target_compile_options(remnant_wire_nofp PRIVATE -mgeneral-regs-only)
 endif()

@@ -219,3 +219,39 @@ def test_broken_schema_is_refused(tmp_path, old, new, phrase):
     assert phrase in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     assert not (tmp_path / "c").exists()
+
+
+def test_lcm_types_carry_the_enums(tmp_path, schema):
+    r = run_gen("--lcm-dir", tmp_path)
+    assert r.returncode == 0, r.stderr
+    files = sorted(p.name for p in (tmp_path / "remnant_lcm").glob("*.lcm"))
+    assert files == sorted(f"{t.name}.lcm" for t in schema.lcm_types)
+    text = (tmp_path / "remnant_lcm" / "channel_telemetry_t.lcm").read_text()
+    assert "package remnant_lcm;" in text and "struct channel_telemetry_t" in text
+    assert "const int8_t CHANNEL_STATE_AWAIT_MEASUREMENT = 3;" in text
+    assert "const int8_t LAW_SAFE_SECANT = 3;" in text
+    truth = (tmp_path / "remnant_lcm" / "plant_truth_t.lcm").read_text()
+    assert "double remnant[n];" in truth and "int16_t channel[n];" in truth
+
+
+def lcm_gen():
+    import shutil
+    return shutil.which("lcm-gen") or shutil.which("lcm-gen", path=str(Path(sys.executable).parent))
+
+
+@pytest.mark.skipif(lcm_gen() is None,
+                    reason="lcm-gen not installed (pip install lcm==1.5.3, see requirements-dev.txt)")
+def test_lcm_gen_accepts_the_types(tmp_path):
+    src, py = tmp_path / "lcm", tmp_path / "py"
+    assert run_gen("--lcm-dir", src).returncode == 0
+    files = sorted(str(p) for p in (src / "remnant_lcm").glob("*.lcm"))
+    subprocess.run([lcm_gen(), "--python", "--ppath", str(py), *files], check=True,
+                   capture_output=True)
+    code = ("from remnant_lcm import channel_telemetry_t as T, plant_truth_t as P\n"
+            "m = T(); m.state = T.CHANNEL_STATE_HOLD; m.law = T.LAW_SECANT\n"
+            "b = T.decode(m.encode()); print(b.state, b.law)\n"
+            "p = P(); p.n = 2; p.channel = [3, 4]; p.remnant = [0.5, -0.25]\n"
+            "q = P.decode(p.encode()); print(list(q.channel), list(q.remnant))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=py, check=True, capture_output=True,
+                         text=True).stdout.splitlines()
+    assert out == [f"{wire.ChannelState.HOLD} {wire.Law.SECANT}", "[3, 4] [0.5, -0.25]"]
