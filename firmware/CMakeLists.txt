@@ -1,10 +1,10 @@
-# Firmware: the portable core (core/), the portable CAN glue (can/) and the ports (port/<target>/).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/CMakeLists.txt)
-  add_subdirectory(core)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/can/CMakeLists.txt)
-  add_subdirectory(can)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/port/linux/CMakeLists.txt AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
+# Firmware: the portable core (core/), the portable CAN glue (can/), the port contract
+# (port/include/remnant/port.h) with its blank template (port/template/, built everywhere so the
+# contract stays compilable) and the ports (port/<target>/). The wire codec (remnant_wire) comes
+# from protocol/, added before this folder.
+add_subdirectory(core)
+add_subdirectory(can)
+add_subdirectory(port/template)
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
   add_subdirectory(port/linux)
 endif()

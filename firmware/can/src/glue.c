@@ -18,8 +18,8 @@ int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t
 
 size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap)
 {
-    const uint32_t bases[3] = {REMNANT_CAN_NODE_COMMAND_FRAME_ID, REMNANT_CAN_SET_TARGETS_FRAME_ID,
-                               REMNANT_CAN_MEASUREMENTS_FRAME_ID};
+    const uint32_t bases[3] = {RM_WIRE_NODE_COMMAND_BASE, RM_WIRE_SET_TARGETS_BASE,
+                               RM_WIRE_MEASUREMENTS_BASE};
     size_t n = 0;
     if (g == NULL || ids == NULL) {
         return 0;
@@ -40,6 +40,13 @@ void rm_can_clock(rm_can_glue_t *g, uint32_t now_us)
     }
 }
 
+void rm_can_get_counters(const rm_can_glue_t *g, rm_can_counters_t *out)
+{
+    if (g != NULL && out != NULL) {
+        *out = g->count;
+    }
+}
+
 void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n)
 {
     if (g == NULL) {
@@ -50,14 +57,11 @@ void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n)
 
 int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us)
 {
-    rm_command_t cmd;
+    const rm_command_t cmd = {.opcode = RM_OP_ABORT, .channel_count = 0 /* all */};
     if (g == NULL || core == NULL) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
     rm_can_clock(g, now_us);
-    memset(&cmd, 0, sizeof cmd);
-    cmd.opcode = RM_OP_ABORT;
-    cmd.channel_count = 0; /* all */
     g->shutting_down = 1U;
     g->core_idle = 0;
     return rm_core_command(core, &cmd);

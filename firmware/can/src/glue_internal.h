@@ -10,8 +10,11 @@ int rm_can_q_push(rm_can_glue_t *g, const rm_can_frame_t *f);
 int rm_can_q_pop(rm_can_glue_t *g, rm_can_frame_t *out);
 
 /* Queue a CommandAck / NodeError. */
-int rm_can_q_ack(rm_can_glue_t *g, uint8_t seq, uint8_t opcode, int result, uint32_t detail);
+int rm_can_q_ack(rm_can_glue_t *g, uint8_t seq, uint8_t opcode, int result, int32_t detail);
 int rm_can_q_error(rm_can_glue_t *g, int code, uint16_t channel, uint32_t detail);
+
+/* An empty FD frame of this node with the given message base. */
+void rm_can_frame_init(rm_can_frame_t *f, uint32_t base, uint8_t node);
 
 /* Advance the glue's clock (uptime accumulates across uint32 wraps). */
 void rm_can_clock(rm_can_glue_t *g, uint32_t now_us);

@@ -3,178 +3,179 @@
 
 #include "glue_internal.h"
 
-/* Validates a channel range (count 0 = every channel, first ignored); *first_out = the first
- * channel of the range. */
-static int check_range(const rm_can_glue_t *g, uint16_t first, uint16_t count, uint32_t *n,
-                       uint16_t *first_out)
+_Static_assert(RM_SENSOR_LOST == RM_WIRE_REMNANT_SENSOR_LOST, "sensor-lost sentinel");
+_Static_assert(RM_WIRE_SET_TARGETS_SLOTS == RM_WIRE_SET_TARGETS_COUNT_MAX &&
+               RM_WIRE_MEASUREMENTS_SLOTS == RM_WIRE_MEASUREMENTS_COUNT_MAX,
+               "Count ranges over every slot");
+_Static_assert(RM_CAN_RX_ROOM >= 1U, "a CommandAck needs room");
+
+/* 1 if the parameter is node wide (SET_PARAM ignores the channel range): the schema's scope. */
+static int param_node_wide(uint8_t id)
+{
+    switch (id) {
+#define RM_CAN_PARAM_SCOPE(name, id_, scope, mn, mx, dflt, ro) \
+    case id_: return (scope) == RM_WIRE_PARAM_SCOPE_NODE;
+        RM_WIRE_PARAMS(RM_CAN_PARAM_SCOPE)
+#undef RM_CAN_PARAM_SCOPE
+    default: return 0;
+    }
+}
+
+/* Channels a command's range covers (count 0 = every channel), 0 if the range is bad. */
+static int32_t range_size(const rm_can_glue_t *g, uint16_t first, uint16_t count)
 {
     if (count == 0U) {
-        *n = g->channels;
-        *first_out = 0U;
-        return 0;
+        return (int32_t)g->channels;
     }
     if (first >= g->channels || (uint32_t)first + count > g->channels) {
-        return -RM_ERR_BAD_CHANNEL;
+        return 0;
     }
-    *n = count;
-    *first_out = first;
-    return 0;
+    return (int32_t)count;
+}
+
+/* CommandAck.Detail of a rejected command: the offending value where there is one. */
+static int32_t reject_detail(int r, const rm_command_t *cmd)
+{
+    switch (r) {
+    case -RM_ERR_BAD_CHANNEL: return (int32_t)cmd->channel_first;
+    case -RM_ERR_BAD_OPCODE: return (int32_t)cmd->opcode;
+    case -RM_ERR_BAD_LAW: return (int32_t)cmd->law;
+    case -RM_ERR_BAD_PARAM: return (int32_t)cmd->param_id;
+    default: return 0;
+    }
+}
+
+/* Executes a decoded command; *detail = what the CommandAck reports on success. */
+static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command_t *cmd,
+                       int32_t *detail)
+{
+    int r;
+    if (cmd->opcode == RM_WIRE_OPCODE_SET_TARGETS) {
+        return -RM_ERR_BAD_OPCODE; /* reserved for the ack of a SetTargets frame */
+    }
+    if (cmd->opcode == RM_OP_GET_PARAM) {
+        return rm_core_get_param(core, cmd->param_id, cmd->channel_first, detail);
+    }
+    r = rm_core_command(core, cmd);
+    if (r == 0) {
+        const int node_wide = cmd->opcode == RM_OP_SET_PARAM && param_node_wide(cmd->param_id);
+        *detail = node_wide ? 0 : range_size(g, cmd->channel_first, cmd->channel_count);
+    }
+    return r;
 }
 
 static int on_command(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, uint8_t len)
 {
-    struct remnant_can_node_command_t m;
-    rm_command_t cmd;
-    uint32_t n = 0;
-    uint16_t first = 0;
-    int r;
+    rm_wire_node_command_t m;
+    int32_t detail = 0;
 
-    if (len != REMNANT_CAN_NODE_COMMAND_LENGTH) {
+    if (len != RM_WIRE_NODE_COMMAND_LENGTH) {
         g->count.rx_malformed++;
         if (len >= 2U) { /* Opcode and Seq are readable: answer with a negative ack */
             (void)rm_can_q_ack(g, data[1], data[0], -RM_CAN_ERR_BAD_LENGTH, len);
         } else {
-            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_CAN_NO_CHANNEL,
-                                 rm_can_id(REMNANT_CAN_NODE_COMMAND_FRAME_ID, g->node));
+            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE,
+                                 rm_can_id(RM_WIRE_NODE_COMMAND_BASE, g->node));
         }
         return -RM_CAN_ERR_BAD_LENGTH;
     }
-    (void)remnant_can_node_command_unpack(&m, data, len);
-    memset(&cmd, 0, sizeof cmd);
-    cmd.opcode = m.opcode;
-    cmd.seq = m.seq;
-    cmd.channel_first = m.channel_first;
-    cmd.channel_count = m.channel_count;
-    cmd.law = m.law;
-    cmd.param_id = m.param_id;
-    cmd.value = m.value;
-
-    if (cmd.opcode == 0U || cmd.opcode > RM_OP_CLEAR_FAULT) {
-        r = -RM_ERR_BAD_OPCODE; /* 64 (SET_TARGETS) is reserved for CommandAck */
-    } else {
-        r = rm_core_command(core, &cmd);
-        if (r == 0 && (cmd.opcode == RM_OP_SET_PARAM && cmd.param_id >= RM_PARAM_SLEW)) {
-            n = 0; /* node-wide parameter */
-        } else if (r == 0 && check_range(g, cmd.channel_first, cmd.channel_count, &n, &first) != 0) {
-            n = 0;
-        }
-    }
+    (void)rm_wire_node_command_unpack(&m, data, len);
+    const rm_command_t cmd = {.opcode = m.opcode,
+                              .seq = m.seq,
+                              .channel_first = m.channel_first,
+                              .channel_count = m.channel_count,
+                              .law = m.law,
+                              .param_id = m.param_id,
+                              .value = m.value};
+    const int r = run_command(g, core, &cmd, &detail);
     if (r != 0) {
         g->count.rx_malformed++;
-        /* detail: the offending value where there is one */
-        uint32_t detail = 0;
-        if (r == -RM_ERR_BAD_CHANNEL) {
-            detail = cmd.channel_first;
-        } else if (r == -RM_ERR_BAD_OPCODE) {
-            detail = cmd.opcode;
-        } else if (r == -RM_ERR_BAD_LAW) {
-            detail = cmd.law;
-        } else if (r == -RM_ERR_BAD_PARAM) {
-            detail = cmd.param_id;
-        }
-        (void)rm_can_q_ack(g, cmd.seq, cmd.opcode, r, detail);
-        return r;
+        detail = reject_detail(r, &cmd);
     }
-    (void)rm_can_q_ack(g, cmd.seq, cmd.opcode, 0, n);
-    return 0;
-}
-
-static void unpack_targets(const struct remnant_can_set_targets_t *m, rm_target_t *t)
-{
-    /* the generated struct has numbered fields: list them once here */
-#define RM_TGT(k) t[k].channel = m->tgt##k##_channel; t[k].target = m->tgt##k##_target
-    RM_TGT(0); RM_TGT(1); RM_TGT(2); RM_TGT(3); RM_TGT(4);
-    RM_TGT(5); RM_TGT(6); RM_TGT(7); RM_TGT(8); RM_TGT(9);
-    RM_TGT(10); RM_TGT(11); RM_TGT(12); RM_TGT(13); RM_TGT(14);
-#undef RM_TGT
+    (void)rm_can_q_ack(g, cmd.seq, cmd.opcode, r, detail);
+    return r;
 }
 
 static int on_targets(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, uint8_t len)
 {
-    struct remnant_can_set_targets_t m;
-    rm_target_t t[RM_CAN_TARGETS_PER_FRAME];
+    rm_wire_set_targets_t m;
+    rm_target_t t[RM_WIRE_SET_TARGETS_SLOTS];
     int r;
 
-    if (len != REMNANT_CAN_SET_TARGETS_LENGTH) {
+    if (len != RM_WIRE_SET_TARGETS_LENGTH) {
         g->count.rx_malformed++;
-        if (len >= 1U) {
-            (void)rm_can_q_ack(g, data[0], RM_CAN_OPCODE_SET_TARGETS, -RM_CAN_ERR_BAD_LENGTH, len);
+        if (len >= 1U) { /* Seq is readable */
+            (void)rm_can_q_ack(g, data[0], RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_CAN_ERR_BAD_LENGTH,
+                               len);
         } else {
-            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_CAN_NO_CHANNEL,
-                                 rm_can_id(REMNANT_CAN_SET_TARGETS_FRAME_ID, g->node));
+            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE,
+                                 rm_can_id(RM_WIRE_SET_TARGETS_BASE, g->node));
         }
         return -RM_CAN_ERR_BAD_LENGTH;
     }
-    (void)remnant_can_set_targets_unpack(&m, data, len);
-    if (m.count == 0U || m.count > RM_CAN_TARGETS_PER_FRAME) {
+    (void)rm_wire_set_targets_unpack(&m, data, len);
+    if (m.count < RM_WIRE_SET_TARGETS_COUNT_MIN || m.count > RM_WIRE_SET_TARGETS_COUNT_MAX) {
         g->count.rx_malformed++;
-        (void)rm_can_q_ack(g, m.seq, RM_CAN_OPCODE_SET_TARGETS, -RM_CAN_ERR_BAD_COUNT, m.count);
+        (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_CAN_ERR_BAD_COUNT, m.count);
         return -RM_CAN_ERR_BAD_COUNT;
     }
-    unpack_targets(&m, t);
     for (size_t k = 0; k < m.count; k++) {
-        if (t[k].channel >= g->channels) {
+        if (m.slot[k].channel >= g->channels) {
             g->count.rx_malformed++;
-            (void)rm_can_q_ack(g, m.seq, RM_CAN_OPCODE_SET_TARGETS, -RM_ERR_BAD_CHANNEL,
-                               t[k].channel);
+            (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_ERR_BAD_CHANNEL,
+                               m.slot[k].channel);
             return -RM_ERR_BAD_CHANNEL;
         }
+        t[k].channel = m.slot[k].channel;
+        t[k].target = m.slot[k].target;
     }
     r = rm_core_set_targets(core, t, m.count);
     if (r != 0) {
         g->count.rx_malformed++;
     }
-    (void)rm_can_q_ack(g, m.seq, RM_CAN_OPCODE_SET_TARGETS, r, r == 0 ? m.count : 0U);
+    (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, r, r == 0 ? m.count : 0);
     return r;
 }
 
-static void unpack_meas(const struct remnant_can_measurements_t *m, uint16_t *ch, int32_t *y)
+/* The NodeError code for one measurement slot (0: accepted). */
+static int measurement(rm_can_glue_t *g, rm_core_t *core, uint32_t now,
+                       const rm_wire_measurements_slot_t *s)
 {
-#define RM_MEAS(k) ch[k] = m->meas##k##_channel; y[k] = m->meas##k##_remnant
-    RM_MEAS(0); RM_MEAS(1); RM_MEAS(2); RM_MEAS(3); RM_MEAS(4);
-    RM_MEAS(5); RM_MEAS(6); RM_MEAS(7); RM_MEAS(8); RM_MEAS(9);
-    RM_MEAS(10); RM_MEAS(11); RM_MEAS(12); RM_MEAS(13); RM_MEAS(14);
-#undef RM_MEAS
+    if (s->channel >= g->channels) {
+        g->count.rx_malformed++;
+        return -RM_ERR_BAD_CHANNEL;
+    }
+    const int r = rm_core_on_measurement(core, now, s->channel, s->remnant);
+    if (s->remnant == RM_SENSOR_LOST) {
+        return -RM_CAN_ERR_SENSOR_LOST; /* the core faulted the channel */
+    }
+    if (r == -RM_ERR_STATE) {
+        return -RM_CAN_ERR_UNEXPECTED_MEASUREMENT;
+    }
+    return r;
 }
 
 static int on_measurements(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint32_t id,
                            const uint8_t *data, uint8_t len)
 {
-    struct remnant_can_measurements_t m;
-    uint16_t ch[RM_CAN_MEAS_PER_FRAME];
-    int32_t y[RM_CAN_MEAS_PER_FRAME];
+    rm_wire_measurements_t m;
     int first_err = 0;
 
-    if (len != REMNANT_CAN_MEASUREMENTS_LENGTH) {
+    if (len != RM_WIRE_MEASUREMENTS_LENGTH) {
         g->count.rx_malformed++;
-        (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_CAN_NO_CHANNEL, id);
+        (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE, id);
         return -RM_CAN_ERR_BAD_LENGTH;
     }
-    (void)remnant_can_measurements_unpack(&m, data, len);
-    if (m.count == 0U || m.count > RM_CAN_MEAS_PER_FRAME) {
+    (void)rm_wire_measurements_unpack(&m, data, len);
+    if (m.count < RM_WIRE_MEASUREMENTS_COUNT_MIN || m.count > RM_WIRE_MEASUREMENTS_COUNT_MAX) {
         g->count.rx_malformed++;
-        (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_COUNT, RM_CAN_NO_CHANNEL, id);
+        (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_COUNT, RM_WIRE_CHANNEL_NONE, id);
         return -RM_CAN_ERR_BAD_COUNT;
     }
-    unpack_meas(&m, ch, y);
     for (size_t k = 0; k < m.count; k++) {
-        int r;
-        int code = 0;
-        if (ch[k] >= g->channels) {
-            code = -RM_ERR_BAD_CHANNEL;
-            g->count.rx_malformed++;
-        } else {
-            r = rm_core_on_measurement(core, now, ch[k], y[k]);
-            if (y[k] == RM_SENSOR_LOST) {
-                code = -RM_CAN_ERR_SENSOR_LOST; /* the core faulted the channel */
-            } else if (r == -RM_ERR_STATE) {
-                code = -RM_CAN_ERR_UNEXPECTED_MEASUREMENT;
-            } else if (r != 0) {
-                code = r;
-            }
-        }
+        const int code = measurement(g, core, now, &m.slot[k]);
         if (code != 0) {
-            (void)rm_can_q_error(g, code, ch[k], id);
+            (void)rm_can_q_error(g, code, m.slot[k].channel, id);
             if (first_err == 0) {
                 first_err = code;
             }
@@ -195,13 +196,13 @@ int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint
         return 0;
     }
     switch (rm_can_base(id)) {
-    case REMNANT_CAN_NODE_COMMAND_FRAME_ID:
+    case RM_WIRE_NODE_COMMAND_BASE:
         g->count.rx_frames++;
         return on_command(g, core, data, len);
-    case REMNANT_CAN_SET_TARGETS_FRAME_ID:
+    case RM_WIRE_SET_TARGETS_BASE:
         g->count.rx_frames++;
         return on_targets(g, core, data, len);
-    case REMNANT_CAN_MEASUREMENTS_FRAME_ID:
+    case RM_WIRE_MEASUREMENTS_BASE:
         g->count.rx_frames++;
         return on_measurements(g, core, now_us, id, data, len);
     default:

@@ -3,42 +3,72 @@
 
 #include "glue_internal.h"
 
-static void frame_init(rm_can_frame_t *f, uint32_t base, uint8_t node)
-{
-    memset(f, 0, sizeof *f);
-    f->id = rm_can_id(base, node);
-    f->fd = 1U;
-}
+_Static_assert((int)RM_CAN_NODE_IDLE == (int)RM_WIRE_NODE_STATE_IDLE &&
+               (int)RM_CAN_NODE_RUNNING == (int)RM_WIRE_NODE_STATE_RUNNING &&
+               (int)RM_CAN_NODE_ABORTING == (int)RM_WIRE_NODE_STATE_ABORTING &&
+               (int)RM_CAN_NODE_FAULT == (int)RM_WIRE_NODE_STATE_FAULT,
+               "node states are the schema's");
+/* the core's enums fit their ChannelStatus fields (nothing is masked off) */
+_Static_assert(RM_STATE_FAULT <= RM_WIRE_CHANNEL_STATUS_STATE_MAX, "channel state fits");
+_Static_assert(RM_STOP_STOPPED <= RM_WIRE_CHANNEL_STATUS_STOP_REASON_MAX, "stop reason fits");
+_Static_assert(RM_LAW_COUNT - 1 <= RM_WIRE_CHANNEL_STATUS_LAW_MAX &&
+               RM_WIRE_LAW_MAX <= RM_WIRE_CHANNEL_STATUS_LAW_MAX, "every law fits ChannelStatus.Law");
+_Static_assert(RM_WIRE_DRIVE_SEGMENTS_LENGTH <= RM_CAN_MAX_DLEN &&
+               RM_WIRE_CHANNEL_STATUS_LENGTH <= RM_CAN_MAX_DLEN &&
+               RM_WIRE_HEARTBEAT_LENGTH <= RM_CAN_MAX_DLEN, "frames fit CAN FD");
+_Static_assert(RM_WIRE_DRIVE_SEGMENTS_SLOTS <= 255U && RM_WIRE_CHANNEL_STATUS_SLOTS <= 255U, "uint8 counts");
 
-static int32_t clamp_volt(int32_t v) { return rm_clamp32(v, RM_VOLT_WIRE_MIN, RM_VOLT_WIRE_MAX); }
-static int32_t clamp_y(int32_t y) { return rm_clamp32(y, RM_Y_WIRE_MIN, RM_Y_WIRE_MAX); }
+#define SEGS_PER_FRAME ((uint8_t)RM_WIRE_DRIVE_SEGMENTS_SLOTS)
+#define STATUS_PER_FRAME ((uint8_t)RM_WIRE_CHANNEL_STATUS_SLOTS)
+
 static uint16_t sat16(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (uint16_t)v; }
 
-static void build_heartbeat(rm_can_glue_t *g, const rm_core_t *core, rm_can_frame_t *out)
+/* The node's A_max (Q20.11): the scale of every drive voltage on the wire. */
+static int32_t node_a_max(const rm_core_t *core) { return core->a_max; }
+
+/* A voltage (Q20.11) as the wire's fraction of A_max, never beyond +-A_max. */
+static int32_t to_afrac(int32_t v, int32_t a_max)
 {
-    struct remnant_can_heartbeat_t h;
+    const int32_t f = rm_afrac_from_volt(rm_clamp32(v, -a_max, a_max), a_max);
+    return rm_clamp32(f, RM_WIRE_DRIVE_SEGMENTS_VOLTAGE_MIN, RM_WIRE_DRIVE_SEGMENTS_VOLTAGE_MAX);
+}
+
+/* Packs a built message into out; a value the wire cannot carry (a bug) is reported instead
+ * of being sent truncated. */
+static int finish(rm_can_glue_t *g, rm_can_frame_t *out, int len)
+{
+    if (len <= 0) {
+        (void)rm_can_q_error(g, -RM_ERR_OVERFLOW, RM_WIRE_CHANNEL_NONE, out->id);
+        return 0;
+    }
+    out->len = (uint8_t)len;
+    return 1;
+}
+
+static int build_heartbeat(rm_can_glue_t *g, const rm_core_t *core, rm_can_frame_t *out)
+{
     rm_node_summary_t s;
     memset(&s, 0, sizeof s);
     (void)rm_core_summary(core, &s);
-    (void)remnant_can_heartbeat_init(&h);
+    uint8_t state = RM_CAN_NODE_IDLE;
     if (g->shutting_down) {
-        h.state = RM_CAN_NODE_ABORTING;
+        state = RM_CAN_NODE_ABORTING;
     } else if (s.active > 0U) {
-        h.state = RM_CAN_NODE_RUNNING;
+        state = RM_CAN_NODE_RUNNING;
     } else if (s.faulted > 0U) {
-        h.state = RM_CAN_NODE_FAULT;
-    } else {
-        h.state = RM_CAN_NODE_IDLE;
+        state = RM_CAN_NODE_FAULT;
     }
-    h.protocol_version = (uint8_t)RM_CAN_PROTOCOL_VERSION;
-    h.channels = g->channels;
-    h.uptime_ms = (uint32_t)(g->uptime_us / 1000U);
-    h.holding = s.holding;
-    h.active = s.active;
-    h.faulted = s.faulted;
-    h.frames_dropped = sat16(g->count.dropped);
-    frame_init(out, REMNANT_CAN_HEARTBEAT_FRAME_ID, g->node);
-    out->len = (uint8_t)remnant_can_heartbeat_pack(out->data, &h, sizeof out->data);
+    const rm_wire_heartbeat_t h = {.state = state,
+                                   .protocol_version = (uint8_t)RM_WIRE_PROTOCOL_VERSION,
+                                   .channels = g->channels,
+                                   .uptime_ms = (uint32_t)(g->uptime_us / 1000U),
+                                   .holding = s.holding,
+                                   .active = s.active,
+                                   .faulted = s.faulted,
+                                   .frames_dropped = sat16(g->count.dropped),
+                                   .a_max = (uint32_t)node_a_max(core)};
+    rm_can_frame_init(out, RM_WIRE_HEARTBEAT_BASE, g->node);
+    return finish(g, out, rm_wire_heartbeat_pack(out->data, sizeof out->data, &h));
 }
 
 /* After the shutdown's ABORT, if the core has nothing more to send but a channel's last
@@ -46,7 +76,7 @@ static void build_heartbeat(rm_can_glue_t *g, const rm_core_t *core, rm_can_fram
 static uint8_t safety_ramps(rm_can_glue_t *g, const rm_core_t *core)
 {
     uint8_t n = 0;
-    for (uint16_t c = 0; c < g->channels && n < RM_CAN_SEGS_PER_FRAME; c++) {
+    for (uint16_t c = 0; c < g->channels && n < SEGS_PER_FRAME; c++) {
         if (g->v_last[c] != 0) {
             g->seg[n].channel = c;
             g->seg[n].voltage = 0;
@@ -67,7 +97,7 @@ static void refill(rm_can_glue_t *g, rm_core_t *core, uint32_t now)
     }
     int r = rm_core_tick(core, now, &g->seg[len], (size_t)(RM_CAN_SEG_BUF - len));
     if (r < 0) {
-        (void)rm_can_q_error(g, r, RM_CAN_NO_CHANNEL, 0U);
+        (void)rm_can_q_error(g, r, RM_WIRE_CHANNEL_NONE, 0U);
         r = 0;
     }
     if (r > (int)(RM_CAN_SEG_BUF - len)) {
@@ -103,7 +133,7 @@ static uint16_t active_channels(const rm_core_t *core)
  * lone channel, slow ramps, the ramps of an abort), never at shutdown. */
 static int drive_hold(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uint16_t total)
 {
-    if (total == 0U || total >= RM_CAN_SEGS_PER_FRAME || g->shutting_down) {
+    if (total == 0U || total >= SEGS_PER_FRAME || g->shutting_down) {
         return 0;
     }
     if (!still_waiting(&g->hold_drive, now, RM_CAN_DRIVE_HOLD_US)) {
@@ -126,7 +156,7 @@ static int drive_hold(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uin
  *    is a partial frame that may wait (drive_hold). */
 static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now, uint16_t *pick)
 {
-    uint16_t meas[RM_CAN_SEGS_PER_FRAME], oth[RM_CAN_SEGS_PER_FRAME];
+    uint16_t meas[SEGS_PER_FRAME], oth[SEGS_PER_FRAME];
     uint32_t seen[(RM_MAX_CHANNELS + 31) / 32], mseen[(RM_MAX_CHANNELS + 31) / 32];
     uint16_t nm = 0, no = 0;
     const uint16_t slew = g->seg[0].slew;
@@ -150,21 +180,21 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
             mseen[c >> 5] |= bit;
         }
         if (free_meas) {
-            if (nm < RM_CAN_SEGS_PER_FRAME) {
+            if (nm < SEGS_PER_FRAME) {
                 meas[nm++] = k;
             }
-        } else if (no < RM_CAN_SEGS_PER_FRAME) {
+        } else if (no < SEGS_PER_FRAME) {
             oth[no++] = k;
-        } else if (nm == RM_CAN_SEGS_PER_FRAME) {
+        } else if (nm == SEGS_PER_FRAME) {
             break; /* both lists full */
         }
     }
-    if (nm == RM_CAN_SEGS_PER_FRAME) {
+    if (nm == SEGS_PER_FRAME) {
         memcpy(pick, meas, sizeof meas);
         g->hold_meas.on = 0;
         return (uint8_t)nm;
     }
-    if (nm > 0U && no == RM_CAN_SEGS_PER_FRAME && !g->shutting_down &&
+    if (nm > 0U && no == SEGS_PER_FRAME && !g->shutting_down &&
         still_waiting(&g->hold_meas, now, RM_CAN_DRIVE_HOLD_US)) {
         memcpy(pick, oth, sizeof oth);
         return (uint8_t)no;
@@ -176,7 +206,7 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
     for (uint16_t k = 0; k < nm; k++) {
         pick[n++] = meas[k];
     }
-    for (uint16_t k = 0; k < no && n < RM_CAN_SEGS_PER_FRAME; k++) {
+    for (uint16_t k = 0; k < no && n < SEGS_PER_FRAME; k++) {
         pick[n++] = oth[k];
     }
     if (nm > 0U) {
@@ -187,11 +217,8 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
 
 static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)
 {
-    struct remnant_can_drive_segments_t d;
-    uint16_t ch[RM_CAN_SEGS_PER_FRAME];
-    uint8_t me[RM_CAN_SEGS_PER_FRAME];
-    int32_t v[RM_CAN_SEGS_PER_FRAME];
-    uint16_t pick[RM_CAN_SEGS_PER_FRAME];
+    rm_wire_drive_segments_t d;
+    uint16_t pick[SEGS_PER_FRAME];
     uint8_t taken[RM_CAN_SEG_BUF];
     uint8_t n = 0;
 
@@ -204,11 +231,10 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
         return 0;
     }
     g->hold_drive.on = 0;
-    memset(ch, 0, sizeof ch);
-    memset(me, 0, sizeof me);
-    memset(v, 0, sizeof v);
+    memset(&d, 0, sizeof d);
     memset(taken, 0, sizeof taken);
-    const uint16_t slew = g->seg[pick[0]].slew;
+    const int32_t a_max = node_a_max(core);
+    d.slew = g->seg[pick[0]].slew;
     for (uint8_t k = 0; k < np; k++) {
         const rm_segment_t *s = &g->seg[pick[k]];
         taken[pick[k]] = 1U;
@@ -216,10 +242,11 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
             (void)rm_can_q_error(g, -RM_ERR_BAD_CHANNEL, s->channel, 0U);
             continue; /* never drive a channel that does not exist */
         }
-        ch[n] = s->channel;
-        me[n] = s->measure != 0U ? 1U : 0U;
-        v[n] = clamp_volt(s->voltage);
-        g->v_last[s->channel] = v[n];
+        const int32_t v = rm_clamp32(s->voltage, -a_max, a_max);
+        d.slot[n].channel = s->channel;
+        d.slot[n].measure = s->measure != 0U ? 1U : 0U;
+        d.slot[n].voltage = to_afrac(v, a_max);
+        g->v_last[s->channel] = v;
         n++;
     }
     /* remove the taken segments, keeping the order of the rest */
@@ -236,51 +263,43 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
     if (n == 0U) {
         return 0;
     }
-    (void)remnant_can_drive_segments_init(&d);
     d.count = n;
     d.seq = g->drive_seq++;
-    d.slew = slew;
-#define RM_SEG(k) d.seg##k##_channel = ch[k]; d.seg##k##_measure = me[k]; d.seg##k##_voltage = v[k]
-    RM_SEG(0); RM_SEG(1); RM_SEG(2); RM_SEG(3); RM_SEG(4);
-    RM_SEG(5); RM_SEG(6); RM_SEG(7); RM_SEG(8); RM_SEG(9);
-    RM_SEG(10); RM_SEG(11); RM_SEG(12); RM_SEG(13); RM_SEG(14);
-#undef RM_SEG
-    frame_init(out, REMNANT_CAN_DRIVE_SEGMENTS_FRAME_ID, g->node);
-    out->len = (uint8_t)remnant_can_drive_segments_pack(out->data, &d, sizeof out->data);
+    rm_can_frame_init(out, RM_WIRE_DRIVE_SEGMENTS_BASE, g->node);
+    if (!finish(g, out, rm_wire_drive_segments_pack(out->data, sizeof out->data, &d))) {
+        return 0;
+    }
     g->count.tx_segments += n;
     return 1;
 }
 
 static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
 {
-    struct remnant_can_channel_status_t m;
-    rm_channel_status_t st[RM_CAN_STATUS_PER_FRAME];
-    size_t n = 0;
+    rm_wire_channel_status_t m;
+    rm_channel_status_t st[STATUS_PER_FRAME];
 
     memset(st, 0, sizeof st);
-    {
-        int k = rm_core_pop_status(core, st, RM_CAN_STATUS_PER_FRAME);
-        n = k > 0 ? (size_t)k : 0U;
-    }
+    const int k = rm_core_pop_status(core, st, STATUS_PER_FRAME);
+    const uint8_t n = k > 0 ? (uint8_t)k : 0U;
     g->hold_status.on = 0; /* what is left waits afresh */
     if (n == 0U) {
         return 0;
     }
-    (void)remnant_can_channel_status_init(&m);
-    m.count = (uint8_t)n;
-#define RM_ST(k)                                                  \
-    m.ch##k##_channel = st[k].channel;                            \
-    m.ch##k##_state = (uint8_t)(st[k].state & 0x7U);              \
-    m.ch##k##_stop_reason = (uint8_t)(st[k].stop_reason & 0x7U);  \
-    m.ch##k##_law = (uint8_t)(st[k].law & 0x3U);                  \
-    m.ch##k##_iteration = st[k].iteration;                        \
-    m.ch##k##_amplitude = clamp_volt(st[k].amplitude);            \
-    m.ch##k##_error = clamp_y(st[k].error)
-    RM_ST(0); RM_ST(1); RM_ST(2); RM_ST(3); RM_ST(4); RM_ST(5); RM_ST(6);
-#undef RM_ST
-    frame_init(out, REMNANT_CAN_CHANNEL_STATUS_FRAME_ID, g->node);
-    out->len = (uint8_t)remnant_can_channel_status_pack(out->data, &m, sizeof out->data);
-    return 1;
+    memset(&m, 0, sizeof m);
+    m.count = n;
+    const int32_t a_max = node_a_max(core);
+    for (uint8_t i = 0; i < n; i++) {
+        m.slot[i].channel = st[i].channel;
+        m.slot[i].state = st[i].state;
+        m.slot[i].stop_reason = st[i].stop_reason;
+        m.slot[i].law = st[i].law;
+        m.slot[i].iteration = st[i].iteration;
+        m.slot[i].amplitude = to_afrac(st[i].amplitude, a_max);
+        m.slot[i].error = rm_clamp32(st[i].error, RM_WIRE_CHANNEL_STATUS_ERROR_MIN,
+                                     RM_WIRE_CHANNEL_STATUS_ERROR_MAX);
+    }
+    rm_can_frame_init(out, RM_WIRE_CHANNEL_STATUS_BASE, g->node);
+    return finish(g, out, rm_wire_channel_status_pack(out->data, sizeof out->data, &m));
 }
 
 /* A ChannelStatus frame is due: a full one (7 waiting), or the oldest waiting status has
@@ -293,7 +312,7 @@ static int status_waiting(rm_can_glue_t *g, const rm_core_t *core, uint32_t now)
         g->hold_status.on = 0;
         return 0;
     }
-    if (n >= (int)RM_CAN_STATUS_PER_FRAME || g->shutting_down) {
+    if (n >= (int)STATUS_PER_FRAME || g->shutting_down) {
         return 1;
     }
     return !still_waiting(&g->hold_status, now, RM_CAN_STATUS_HOLD_US) || active_channels(core) == 0U;
@@ -304,18 +323,19 @@ static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_fr
     if (g->overflow_unreported > 0U && g->q_len < RM_CAN_TXQ_LEN) {
         uint32_t lost = g->overflow_unreported;
         g->overflow_unreported = 0;
-        (void)rm_can_q_error(g, -RM_CAN_ERR_TX_OVERFLOW, RM_CAN_NO_CHANNEL, lost);
+        (void)rm_can_q_error(g, -RM_CAN_ERR_TX_OVERFLOW, RM_WIRE_CHANNEL_NONE, lost);
     }
     if (rm_can_q_pop(g, out)) {
         return 1;
     }
     if ((int32_t)(now - g->next_heartbeat) >= 0) {
-        build_heartbeat(g, core, out);
         g->next_heartbeat += RM_CAN_HEARTBEAT_US;
         if ((int32_t)(now - g->next_heartbeat) >= 0) {
             g->next_heartbeat = now + RM_CAN_HEARTBEAT_US; /* we fell behind: do not burst */
         }
-        return 1;
+        if (build_heartbeat(g, core, out)) {
+            return 1;
+        }
     }
     /* a waiting status the next tick would replace goes first (no iteration is lost) */
     if (rm_core_status_urgent(core) && build_status(g, core, out)) {

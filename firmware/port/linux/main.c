@@ -13,6 +13,7 @@
 #include "tablefile.h"
 
 static rm_node_t g_node; /* large (per-channel state): static, not on the stack */
+static _Alignas(4) uint8_t g_builtin_table[RM_TABLE_BLOB_BYTES]; /* --table not given */
 
 int main(int argc, char **argv)
 {
@@ -39,7 +40,12 @@ int main(int argc, char **argv)
     if (opts.table != NULL) {
         r = rm_tablefile_load(opts.table, &table, &blob, msg, sizeof msg);
     } else {
-        r = rm_tablefile_uniform(RM_DEFAULT_A_MAX_V, &table, &blob, msg, sizeof msg);
+        r = rm_table_build_uniform(g_builtin_table, sizeof g_builtin_table,
+                                   RM_DEFAULT_A_MAX_V * RM_VOLT_ONE, &table);
+        if (r != 0) {
+            snprintf(msg, sizeof msg, "built-in table rejected: %s (error %d)",
+                     rm_core_strerror(r), r);
+        }
     }
     if (r != 0) {
         fprintf(stderr, "remnant-node: %s\n", msg);
@@ -81,15 +87,17 @@ int main(int argc, char **argv)
     app = rm_node_app(&g_node);
     r = rm_loop_run(fd, opts.tick_us, &app, &stats, msg, sizeof msg);
     if (opts.verbose || r != 0 || stats.stop_timed_out) {
+        rm_can_counters_t cnt;
+        rm_can_get_counters(&g_node.glue, &cnt);
         fprintf(stderr,
                 "remnant-node: rx %llu tx %llu (segments %lu) retries %llu errors %llu ticks %llu "
                 "late %llu rx-paused %llu dropped %lu\n",
                 (unsigned long long)stats.rx_frames, (unsigned long long)stats.tx_frames,
-                (unsigned long)g_node.glue.count.tx_segments,
+                (unsigned long)cnt.tx_segments,
                 (unsigned long long)stats.tx_retries, (unsigned long long)stats.tx_errors,
                 (unsigned long long)stats.ticks, (unsigned long long)stats.late_ticks,
                 (unsigned long long)stats.rx_deferred,
-                (unsigned long)g_node.glue.count.dropped);
+                (unsigned long)cnt.dropped);
     }
     if (r != 0) {
         fprintf(stderr, "remnant-node: %s\n", msg);

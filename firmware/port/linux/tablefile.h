@@ -1,5 +1,5 @@
-/* Everett table for remnant-node: a blob file (remnant table build -o PATH) or the built-in
- * uniform table. */
+/* Everett table file for remnant-node: a blob written by `remnant table build -o PATH`
+ * (the built-in default table is the core's rm_table_build_uniform). */
 #ifndef REMNANT_PORT_LINUX_TABLEFILE_H
 #define REMNANT_PORT_LINUX_TABLEFILE_H
 
@@ -15,13 +15,5 @@
  * message written to msg. */
 int rm_tablefile_load(const char *path, rm_table_t *table, uint8_t **blob_out, char *msg,
                       size_t msg_size);
-
-/* The built-in table: uniform Preisach density on the RM_MODEL_LEVELS grid, A_max in volts,
- * gain 1, offset 0 (Everett F[i][j] = ((i - j) / (n - 1))^2). Same ownership as above. */
-int rm_tablefile_uniform(int32_t a_max_volts, rm_table_t *table, uint8_t **blob_out, char *msg,
-                         size_t msg_size);
-
-/* Human-readable text of a core error code (negated or not). */
-const char *rm_core_strerror(int code);
 
 #endif

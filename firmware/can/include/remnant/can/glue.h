@@ -4,10 +4,16 @@
  * the caller owns; time (microseconds, wrapping uint32) comes in as an argument. A port (Linux
  * SocketCAN, an MCU's CAN FD driver) feeds every received frame to rm_can_handle_frame() and
  * sends what rm_can_poll_tx() gives it, as CAN FD frames with bit-rate switch.
- * The frame layouts come from protocol/remnant.dbc through the generated protocol/c/remnant_can.c.
+ * The frame layouts, ids, slot counts and enum values come from protocol/schema.toml through the
+ * generated integer codec remnant_wire.{h,c} (rm_wire_<msg>_pack/unpack). Inside, voltages are
+ * Q20.11 volts; on the wire DriveSegments.Voltage and ChannelStatus.Amplitude are fractions of
+ * the node's A_max (rm_afrac_from_volt), and A_max travels in the Heartbeat.
+ * The port contract (what a port provides, may call, from which context, how often) is
+ * firmware/port/include/remnant/port.h.
  *
  * Receive (frames addressed to this node: id & 0x00F == node; others are ignored):
- *   NodeCommand   -> rm_core_command() -> one CommandAck
+ *   NodeCommand   -> rm_core_command() (GET_PARAM: rm_core_get_param(), Detail = the raw
+ *                    value) -> one CommandAck
  *   SetTargets    -> rm_core_set_targets() -> one CommandAck (opcode 64)
  *   Measurements  -> rm_core_on_measurement() per slot; problems -> NodeError
  * Malformed frames (wrong length, count outside 1..slots, channel out of range, reserved
@@ -49,12 +55,7 @@
 extern "C" {
 #endif
 
-#define RM_CAN_PROTOCOL_VERSION 1U
-#define RM_CAN_HEARTBEAT_US 100000U
-#define RM_CAN_SEGS_PER_FRAME 15U
-#define RM_CAN_TARGETS_PER_FRAME 15U
-#define RM_CAN_MEAS_PER_FRAME 15U
-#define RM_CAN_STATUS_PER_FRAME 7U
+#define RM_CAN_HEARTBEAT_US ((uint32_t)RM_WIRE_HEARTBEAT_MS * 1000U)
 #ifndef RM_CAN_TXQ_LEN
 #define RM_CAN_TXQ_LEN 32U /* queued CommandAck / NodeError frames */
 #endif
@@ -69,11 +70,10 @@ extern "C" {
 #endif
 /* Room the ack/error queue needs before the next received frame may be handled
  * (rm_can_rx_ready): one NodeError per Measurements slot, or one CommandAck. */
-#define RM_CAN_RX_ROOM 15U
-#define RM_CAN_OPCODE_SET_TARGETS 64U /* CommandAck.Opcode answering a SetTargets frame */
-#define RM_CAN_NO_CHANNEL 0xFFFFU     /* NodeError.Channel when no channel is concerned */
+#define RM_CAN_RX_ROOM ((unsigned)RM_WIRE_MEASUREMENTS_SLOTS)
 
-/* Error codes added by the glue (negated on the wire like the core's RM_ERR_*). */
+/* Error codes added by the glue (negated on the wire like the core's RM_ERR_*; tied to the
+ * schema's RM_WIRE_ERROR_* in src/queue.c). */
 enum {
     RM_CAN_ERR_BAD_LENGTH = 32,
     RM_CAN_ERR_BAD_COUNT = 33,
@@ -83,7 +83,7 @@ enum {
     RM_CAN_ERR_MEASUREMENT_TIMEOUT = 37
 };
 
-/* Heartbeat.State */
+/* Heartbeat.State (tied to RM_WIRE_NODE_STATE_* in src/tx.c) */
 enum { RM_CAN_NODE_IDLE = 0, RM_CAN_NODE_RUNNING = 1, RM_CAN_NODE_ABORTING = 2, RM_CAN_NODE_FAULT = 3 };
 
 typedef struct rm_can_counters {
@@ -101,6 +101,8 @@ typedef struct rm_can_hold {
     uint8_t on;
 } rm_can_hold_t;
 
+/* The glue's state: the caller owns it (static storage: ~3.5 kB + 4 bytes per channel);
+ * read it only through the functions below, its layout may change. */
 typedef struct rm_can_glue {
     uint8_t node;
     uint16_t channels;
@@ -148,6 +150,9 @@ int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_fr
  * room; frames handled anyway are answered as far as the queue allows, the rest counted and
  * reported (TX_OVERFLOW NodeError, Heartbeat.FramesDropped). */
 int rm_can_rx_ready(const rm_can_glue_t *g);
+
+/* The glue's counters (a copy), e.g. for a port's diagnostics. */
+void rm_can_get_counters(const rm_can_glue_t *g, rm_can_counters_t *out);
 
 /* The port could not send n frames it had taken (counted into Heartbeat.FramesDropped). */
 void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n);
