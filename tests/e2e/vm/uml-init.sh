@@ -5,19 +5,24 @@
 #   vm.work=DIR    host directory mounted read-write at the same path (the repository root)
 #   vm.state=DIR   per-run state dir (inside DIR): holds cmd.sh, receives rc
 #   vm.vcan=a,b    vcan interfaces to create (default vcan0)
-# Runs <state>/cmd.sh, writes its exit status to <state>/rc, halts.
+#   vm.mode=M      cmd (default): run <state>/cmd.sh, stdin /dev/null, output on the console;
+#                  shell: run <state>/cmd.sh on console line 1 (/dev/tty1, the operator's
+#                  terminal) as its controlling tty, so Ctrl-C reaches the foreground command;
+#                  agent: run <state>/agent, the command agent of a persistent VM (run --start)
+# Writes the exit status of cmd.sh (or of the agent) to <state>/rc, halts.
 # Lines starting with VM-INIT-READY / VM-CMD-EXIT / VM-INIT-FAIL are markers read by run.
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 die() { echo "VM-INIT-FAIL: $*"; sync; busybox poweroff -f; exit 1; }
 # Every exec costs ~40 ms under UML: shell builtins are used wherever they can be.
 mount -t proc proc /proc
-WORK='' STATE='' VCAN=vcan0
+WORK='' STATE='' VCAN=vcan0 MODE=cmd
 read -r CMDLINE </proc/cmdline
 for a in $CMDLINE; do
   case "$a" in
     vm.work=*) WORK=${a#vm.work=};;
     vm.state=*) STATE=${a#vm.state=};;
     vm.vcan=*) VCAN=${a#vm.vcan=};;
+    vm.mode=*) MODE=${a#vm.mode=};;
   esac
 done
 [ -n "$WORK" ] || die "no vm.work= on the kernel command line"
@@ -46,7 +51,9 @@ mount -t devpts -o gid=5,mode=620,ptmxmode=666 devpts $R/dev/pts
 mount -t tmpfs tmpfs $R/dev/shm
 mount -t tmpfs tmpfs $R/run
 mount -t hostfs -o "$WORK" hostfs "$R$WORK" || die "hostfs mount of $WORK (read-write) failed"
-[ -f "$R$STATE/cmd.sh" ] || die "$STATE/cmd.sh not visible in the guest"
+JOB=cmd.sh
+[ "$MODE" = agent ] && JOB=agent
+[ -f "$R$STATE/$JOB" ] || die "$STATE/$JOB not visible in the guest"
 echo canvm > /proc/sys/kernel/hostname
 # One "ip -batch" for all of it: lo up with multicast and a multicast route (LCM, UDP
 # multicast on loopback), then each vcan: CAN FD (mtu 72), txqueuelen 1000, up.
@@ -65,7 +72,11 @@ echo "$IPCMDS" | ip -batch - || die "ip setup failed (lo multicast / vcan $VCAN)
 $IPCMDS"
 read -r up _ </proc/uptime
 echo "VM-INIT-READY uptime=$up"
-chroot $R /bin/sh "$STATE/cmd.sh" < /dev/null
+case "$MODE" in
+  shell) chroot $R setsid -w -c /bin/sh "$STATE/cmd.sh" <>$R/dev/tty1 >&0 2>&0;;
+  agent) chroot $R /bin/bash "$STATE/agent" "$STATE" </dev/null;;
+  *) chroot $R /bin/sh "$STATE/cmd.sh" </dev/null;;
+esac
 rc=$?
 echo "$rc" > "$R$STATE/rc"
 read -r up _ </proc/uptime
