@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import socket
-import struct
 import sys
 import tempfile
 import time
@@ -17,6 +16,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "e2e"))
 import helpers as h  # noqa: E402
+
+from remnant.can.bus import pack_fd  # noqa: E402
+from remnant.wire import NODE_MASK, Message  # noqa: E402
 
 
 def main() -> int:
@@ -33,11 +35,10 @@ def main() -> int:
         s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
         s.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FD_FRAMES, 1)
         s.bind((args.bus,))
-        frame = struct.Struct("=IBBBB64s")
         t0 = time.monotonic()
         enobufs = 0
         for i in range(args.frames):
-            rec = frame.pack(0x100 + (i & 0xF), 64, 1, 0, 0, i.to_bytes(4, "little") * 16)
+            rec = pack_fd(Message.DRIVE_SEGMENTS + (i & NODE_MASK), i.to_bytes(4, "little") * 16)
             while True:
                 try:
                     s.send(rec)

@@ -29,10 +29,11 @@ from remnant.can.bitlen import frame_seconds  # noqa: E402
 from remnant.can.bus import open_bus  # noqa: E402
 from remnant.can.client import NodeClient, operator_filters  # noqa: E402
 from remnant.can.codec import protocol  # noqa: E402
+from remnant.wire import ChannelState, Error, Law, StopReason  # noqa: E402
+from remnant.wire import PARAMS, REMNANT_SCALE  # noqa: E402
 from collections import Counter  # noqa: E402
 
 NODES = (0, 1, 2, 3)
-PARAM_TOL, PARAM_MAX_ITER, PARAM_SLEW, PARAM_TIMEOUT_US = 1, 7, 32, 33
 SLEW = int(__import__("os").environ.get("BENCH_SLEW", "65535"))
 
 
@@ -55,20 +56,19 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
         try:
             for n in NODES:
                 if SLEW:
-                    c.command(n, "SET_PARAM", param_id=PARAM_SLEW, value=SLEW)
-                c.command(n, "SET_PARAM", param_id=PARAM_TOL, value=1)
-                # a measurement late by more than 100 ms (CPU-starved VM) must not fault channels
-                c.command(n, "SET_PARAM", param_id=PARAM_TIMEOUT_US, value=timeout_us)
-                c.command(n, "SET_PARAM", param_id=PARAM_MAX_ITER, value=iterations)
-                c.command(n, "SELECT_LAW", law=0)
-                c.command(n, "SET_TARGET_ALL", value=int(0.1 * 2 ** 20))
-            stop_states = {p.value_of("ChannelStatus", "Ch0_State", k) for k in ("IDLE", "HOLD", "FAULT")}
+                    c.set_param(n, "slew", SLEW)
+                c.set_param(n, "tol", PARAMS["tol"].min)  # 1 LSB: every channel runs N iterations
+                # a measurement late on a CPU-starved VM must not fault channels
+                c.set_param(n, "timeout_us", timeout_us)
+                c.set_param(n, "max_iter", iterations)
+                c.command(n, "SELECT_LAW", law=Law.BASELINE)
+                c.command(n, "SET_TARGET_ALL", value=round(0.1 / REMNANT_SCALE))
+            stop_states = {ChannelState.IDLE, ChannelState.HOLD, ChannelState.FAULT}
             t0 = time.monotonic()
             t0_wall = time.time()
             for n in NODES:
                 c.command(n, "START")
             errors = Counter()
-            codes = p.choices("NodeError", "Code")
             seen_active = set()
             idle = set()
             stopped: dict = {}  # (node, channel) -> kernel timestamp of its stop status
@@ -90,7 +90,8 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
                         else:
                             stopped.pop((d.node, sl["Channel"]), None)
                 elif d.name == "NodeError":
-                    errors[codes.get(d.signals["Code"], d.signals["Code"])] += 1
+                    code = d.signals["Code"]
+                    errors[Error(code).name if code in Error._value2member_map_ else code] += 1
                 elif d.name == "Heartbeat":
                     dropped[d.node] = max(dropped.get(d.node, 0), d.signals["FramesDropped"])
                     if d.signals["Active"]:
@@ -113,8 +114,7 @@ def run_once(bus_name: str, tmp: Path, iterations: int, paced: bool, tick_us: in
         for pr in reversed(procs):
             pr.stop()
     s = json.loads(summary.read_text())
-    names = p.choices("ChannelStatus", "Ch0_StopReason")
-    its = dict(Counter(f"{r['iteration']} it {names.get(r['stop_reason'])}" for r in rows))
+    its = dict(Counter(f"{r['iteration']} it {StopReason(r['stop_reason']).name}" for r in rows))
     return {"elapsed_s": elapsed, "per_iteration_ms": 1e3 * elapsed / iterations, "iterations": its,
             "last_stop_s": last_stop, "per_iteration_last_stop_ms": 1e3 * last_stop / iterations,
             "plant": s, "node_errors": dict(errors), "frames_dropped": sum(dropped.values())}

@@ -1,7 +1,7 @@
 """The ``remnant`` command line: one sub-command per module in :mod:`remnant.commands`.
 
 Each command module defines ``NAME`` (the sub-command), ``HELP`` (one line), ``add_arguments(parser)``
-and ``run(args) -> int``. Adding a module to ``remnant/commands/`` adds the command; nothing else
+and ``run(args) -> int``; optionally ``EPILOG`` (text after the options in ``--help``). Adding a module to ``remnant/commands/`` adds the command; nothing else
 changes (modules whose name starts with ``_`` are helpers, not commands).
 """
 from __future__ import annotations
@@ -28,7 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in command_modules():
         mod = importlib.import_module(f"remnant.commands.{name}")
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP,
+                           epilog=getattr(mod, "EPILOG", None),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser

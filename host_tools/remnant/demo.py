@@ -9,6 +9,10 @@ channel and iteration) until the heartbeat says no channel is active (or the tim
 final states, print the summary, write ``target_vs_achieved.png`` and ``error_vs_iteration.png``
 (``out/run/`` by default), then STOP, SIGTERM the node (it ramps every channel to 0 V) and the
 plant.
+
+Iterations are counted one way everywhere (the paper study's): the pulses applied and measured
+up to the first |e| <= tol, the first pulse included (ChannelStatus.Iteration; a channel that
+does not converge shows the pulses it got, at most max_iter).
 """
 from __future__ import annotations
 
@@ -25,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from remnant.cli import CliError
+from remnant.wire import PARAMS, REMNANT_SCALE, StopReason
 
 ROOT = Path(__file__).resolve().parents[2]
-PARAM_TIMEOUT_US = 33  # SET_PARAM id of the node's measurement timeout (firmware core.h)
 DEFAULT_NODE = Path("build") / "firmware" / "port" / "linux" / "remnant-node"
 
 
@@ -121,8 +125,8 @@ class DemoConfig:
     unpaced: bool = False
     log: bool = False
     quiet: bool = False
-    measurement_timeout_ms: float = 1000.0  # node's MEASUREMENT timeout (its default 100 ms is
-    # tight on a loaded VM); 0 keeps the node's default
+    measurement_timeout_ms: float | None = None  # the node's measurement timeout; None keeps
+    # the node's default (the schema's timeout_us)
 
 
 @dataclass
@@ -227,15 +231,13 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
                 if time.monotonic() > end:
                     raise
         say(f"node {cfg.node}: heartbeat, {hb['Channels']} channels ({binary})")
-        if cfg.measurement_timeout_ms > 0:
-            client.command(cfg.node, "SET_PARAM", param_id=PARAM_TIMEOUT_US,
-                           value=int(cfg.measurement_timeout_ms * 1000))
+        if cfg.measurement_timeout_ms is not None:
+            client.set_param(cfg.node, "timeout_us", round(cfg.measurement_timeout_ms * 1000))
         client.command(cfg.node, "SELECT_LAW", law=LAWS[cfg.law])
         client.set_targets(cfg.node, list(enumerate(float(v) for v in targets)))
         say(f"targets: Zernike ({n},{m}) amplitude {cfg.amplitude:g} offset {cfg.offset:g} on "
             f"{rows_cols[0]}x{rows_cols[1]}; law {cfg.law}")
         history: dict[int, list[tuple[int, float]]] = defaultdict(list)
-        q20 = 2.0 ** -20
         t_go = time.monotonic()
         client.command(cfg.node, "START")
         say("START")
@@ -252,7 +254,7 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
                     # measurement (before the first one e is 0)
                     for s in proto.slots_of("ChannelStatus", d.signals):
                         h = history[s["Channel"]]
-                        e = s["Error"] * q20
+                        e = s["Error"] * REMNANT_SCALE
                         if (h and h[-1][1] != e) or (not h and e != 0.0):
                             h.append((len(h) + 1, e))
                 elif d.name == "Heartbeat":
@@ -282,11 +284,11 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
         codes = {}
         for p in reversed(procs):  # node first (ramps to 0 V), then plant, then logger
             codes[p.name] = p.stop()
-    names = {k: proto.choices("ChannelStatus", f"Ch0_{k}") for k in ("State", "StopReason", "Law")}
-    converged = sum(1 for r in rows if names["StopReason"].get(r["stop_reason"]) == "CONVERGED")
+    converged = sum(1 for r in rows if r["stop_reason"] == StopReason.CONVERGED)
     summary = {"channels": len(rows), "converged": converged, "elapsed_s": elapsed,
-               "stop_reasons": dict(Counter(names["StopReason"].get(r["stop_reason"], "?") for r in rows)),
+               "stop_reasons": dict(Counter(stop_name(r["stop_reason"]) for r in rows)),
                "iterations_total": sum(r["iteration"] for r in rows),
+               "iterations_counted": ITERATIONS_COUNTED,
                "max_abs_error": max(abs(r["error"]) for r in rows) if rows else None,
                "exit_codes": codes, "law": cfg.law, "timed_out": not done}
     try:
@@ -299,18 +301,22 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
     return DemoResult(rows, dict(history), targets, rows_cols, elapsed, converged, files, summary)
 
 
-def print_summary(res: DemoResult, proto=None) -> None:
+ITERATIONS_COUNTED = "pulses applied and measured up to the first |e| <= tol, the first included"
+
+
+def stop_name(v: int) -> str:
+    return StopReason(v).name if v in StopReason._value2member_map_ else "?"
+
+
+def print_summary(res: DemoResult) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from remnant.can.codec import protocol
-
-    proto = proto or protocol()
-    stop_names = proto.choices("ChannelStatus", "Ch0_StopReason")
     groups: dict[str, list[dict]] = defaultdict(list)
     for r in res.rows:
-        groups[stop_names.get(r["stop_reason"], "?")].append(r)
-    t = Table(title=f"{len(res.rows)} channels, {res.elapsed_s:.2f} s", pad_edge=False)
+        groups[stop_name(r["stop_reason"])].append(r)
+    t = Table(title=f"{len(res.rows)} channels, {res.elapsed_s:.2f} s", pad_edge=False,
+              caption=f"iterations: {ITERATIONS_COUNTED} (as the paper study)")
     for c in ("stop reason", "channels", "iterations min/median/max", "|e| median", "|e| max"):
         t.add_column(c, justify="left" if c == "stop reason" else "right")
     for name, rs in sorted(groups.items(), key=lambda kv: -len(kv[1])):
@@ -323,9 +329,10 @@ def print_summary(res: DemoResult, proto=None) -> None:
     worst = sorted(res.rows, key=lambda r: -abs(r["error"]))[:5]
     con.print("worst channels: " + ", ".join(
         f"{r['channel']} (|e| {abs(r['error']):.1e}, {r['iteration']} it, "
-        f"{stop_names.get(r['stop_reason'], '?')})" for r in worst))
+        f"{stop_name(r['stop_reason'])})" for r in worst))
     s = res.summary
-    con.print(f"totals: {res.converged}/{len(res.rows)} converged, {s['iterations_total']} pulses, "
+    con.print(f"totals: {res.converged}/{len(res.rows)} converged, {s['iterations_total']} pulses "
+              "(iterations summed), "
               f"max |e| {s['max_abs_error']:.2e}, {res.elapsed_s:.2f} s"
               + (f"; plant bus load {s['plant']['bus_load_percent']:.1f} %, "
                  f"{s['plant']['frames_rx']} + {s['plant']['frames_tx']} frames" if "plant" in s else ""))
@@ -368,8 +375,9 @@ def write_pngs(out: Path, rows, history, targets, layout) -> list[Path]:
         if h:
             it, e = zip(*h)
             ax.semilogy(it, np.maximum(np.abs(e), 1e-7), lw=0.6, alpha=0.5, marker=".", ms=2)
-    ax.axhline(1e-3, color="k", ls="--", lw=0.8, label="tolerance 1e-3")
-    ax.set_xlabel("iteration (measurement)")
+    tol = PARAMS["tol"].default
+    ax.axhline(tol, color="k", ls="--", lw=0.8, label=f"tolerance {tol:.3g} (default)")
+    ax.set_xlabel("iteration (measured pulse; the first is 1)")
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_ylabel("|error| (normalized full scale)")
     ax.set_title(f"error per channel against iteration ({len(history)} channels)")

@@ -1,7 +1,9 @@
 """The plant simulator node: amplifiers + Preisach actuators + sensor on the CAN bus.
 
 It serves one or more firmware nodes (global channel = node * C + local channel, C channels per
-node) with one :class:`remnant._sim.BatchPlant`. It receives DriveSegments frames (kernel
+node) with one :class:`remnant._sim.BatchPlant`. Drive voltages travel as fractions of A_max
+(raw x 2^-19); the plant converts them with its own A_max and warns once per node (one line on
+stderr) when a node's Heartbeat.AMax differs from it by more than 1 LSB. It receives DriveSegments frames (kernel
 filter: only ``0x100 + node`` of the served nodes), applies their segments as batches, and answers
 every ``Measure = 1`` segment with a Measurements frame (up to 15 results, same node, the Seq of
 the DriveSegments frame answered).
@@ -41,11 +43,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from remnant.can.bus import CANFD_MTU, RawSender, kernel_filters, pack_fd, recv_records
+from remnant.can.bus import (CAN_EFF_FLAG, CAN_RTR_FLAG, CANFD_MTU, RawSender, kernel_filters,
+                             pack_fd, recv_records)
 from remnant.can.codec import Protocol, protocol
 from remnant.can.pacing import BusClock
-
-RAW_SENSOR_LOST = -(1 << 21)
+from remnant.wire import (AFRAC_SCALE, BASE_MASK, FIELDS, MAX_NODES, NODE_MASK,
+                          REMNANT_SENSOR_LOST, VOLT_SCALE)
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
 _ANC_TS = socket.CMSG_SPACE(16)
 _HDR = struct.Struct("=IBB2x")
@@ -57,6 +60,7 @@ class PlantStats:
     frames_bad: int = 0  # wrong length / node / count
     segments: int = 0
     segments_bad: int = 0  # channel outside the node's range
+    voltages_clipped: int = 0  # segment voltage beyond +-A_max (clipped to it)
     batches: int = 0
     measurements: int = 0
     frames_tx: int = 0
@@ -81,9 +85,13 @@ class PlantServer:
     """Protocol logic of the plant, free of I/O: :meth:`handle` turns received DriveSegments
     records into Measurements records."""
 
-    def __init__(self, plant, *, nodes: list[int], channels_per_node: int,
-                 proto: Protocol | None = None, sensor_lost: set[int] | None = None) -> None:
+    def __init__(self, plant, *, nodes: list[int], channels_per_node: int, a_max: float,
+                 proto: Protocol | None = None, sensor_lost: set[int] | None = None,
+                 out=sys.stderr) -> None:
         self.plant = plant
+        self.a_max = float(a_max)
+        self.out = out
+        self._a_max_warned: set[int] = set()
         self.nodes = sorted(nodes)
         self.C = channels_per_node
         self.p = proto or protocol()
@@ -91,9 +99,11 @@ class PlantServer:
         self.meas = self.p.fast("Measurements")
         self.drive_base = self.p.base("DriveSegments")
         self.meas_base = self.p.base("Measurements")
-        self.vscale = self.drive.slot_scale("Voltage")
+        self.vscale = AFRAC_SCALE * self.a_max  # raw drive voltage -> volts
         self.rscale = self.meas.slot_scale("Remnant")
-        self.node_ok = np.zeros(16, dtype=bool)
+        self.raw_max = FIELDS["Measurements"]["Remnant"].max_raw
+        self.heartbeat = self.p.fast("Heartbeat")
+        self.node_ok = np.zeros(MAX_NODES, dtype=bool)
         self.node_ok[self.nodes] = True
         self.node_index = {n: i for i, n in enumerate(self.nodes)}
         self.sensor_lost = set(sensor_lost or ())
@@ -107,11 +117,26 @@ class PlantServer:
     def global_channel(self, node: int, local: int) -> int:
         return self.node_index[node] * self.C + local
 
+    def check_heartbeat(self, node: int, data: bytes) -> str | None:
+        """A served node's Heartbeat: the one-line warning (printed once per node) when its
+        AMax differs from the plant's A_max by more than 1 LSB, else None."""
+        if node not in self.node_index or node in self._a_max_warned \
+                or len(data) != self.heartbeat.length:
+            return None
+        a_raw = self.heartbeat.unpack_header(data).get("AMax")
+        if a_raw is None or abs(a_raw - self.a_max / VOLT_SCALE) <= 1:
+            return None
+        self._a_max_warned.add(node)
+        msg = (f"plant: warning: node {node} has A_max {a_raw * VOLT_SCALE:g} V, the plant "
+               f"{self.a_max:g} V: its drive fractions are applied as fractions of {self.a_max:g} V")
+        print(msg, file=self.out, flush=True)
+        return msg
+
     # ------------------------------------------------------------------ decode
     def _segments(self, ids: np.ndarray, data: np.ndarray):
         """Flattened (frame index, node, local channel, measure, volts) of the valid frames."""
         n = len(ids)
-        nodes = ids & 0xF
+        nodes = ids & NODE_MASK
         if n >= 6:
             d = self.drive.unpack_batch(data)
             count = np.clip(d["Count"], 0, self.drive.n_slots)
@@ -119,7 +144,7 @@ class PlantServer:
             mask = self._slots[None, :] < count[:, None]
             frame = np.broadcast_to(np.arange(n)[:, None], mask.shape)[mask]
             return (frame, nodes[frame], d["Channel"][mask], d["Measure"][mask],
-                    d["Voltage"][mask] * self.vscale, d["Seq"], d["Slew"], int(bad_count.sum()))
+                    self._volts(d["Voltage"][mask]), d["Seq"], d["Slew"], int(bad_count.sum()))
         frames, chans, meas, volts, seqs, slews, bad = [], [], [], [], [], [], 0
         ci, mi, vi = self._ci, self._mi, self._vi
         for k in range(n):
@@ -135,7 +160,14 @@ class PlantServer:
                 volts.append(s[vi])
         frame = np.array(frames, dtype=np.intp)
         return (frame, nodes[frame], np.array(chans, dtype=np.int64), np.array(meas, dtype=np.int64),
-                np.array(volts, dtype=np.float64) * self.vscale, np.array(seqs), np.array(slews), bad)
+                self._volts(np.array(volts, dtype=np.float64)), np.array(seqs), np.array(slews), bad)
+
+    def _volts(self, raw: np.ndarray) -> np.ndarray:
+        """Volts of raw drive fractions, clipped to +-A_max."""
+        v = raw * self.vscale
+        out = np.clip(v, -self.a_max, self.a_max)
+        self.stats.voltages_clipped += int(np.count_nonzero(out != v))
+        return out
 
     # ------------------------------------------------------------------ handle
     def _handle_one(self, can_id: int, data: bytes) -> list[tuple[int, bytes, float]]:
@@ -144,9 +176,9 @@ class PlantServer:
         hdr, slots = self.drive.unpack(data)
         if not 1 <= hdr["Count"] <= self.drive.n_slots:
             st.frames_bad += 1
-        node = can_id & 0xF
+        node = can_id & NODE_MASK
         base = self.node_index[node] * self.C
-        ci, mi, vi, C, vscale = self._ci, self._mi, self._vi, self.C, self.vscale
+        ci, mi, vi, C, vscale, a_max = self._ci, self._mi, self._vi, self.C, self.vscale, self.a_max
         batches: list[list[tuple]] = []
         rank: dict[int, int] = {}
         for sl in slots:
@@ -158,10 +190,14 @@ class PlantServer:
             rank[ch] = r + 1
             if r == len(batches):
                 batches.append([])
-            batches[r].append((base + ch, sl[vi] * vscale, sl[mi], ch))
+            v = sl[vi] * vscale
+            if not -a_max <= v <= a_max:
+                v = max(-a_max, min(a_max, v))
+                st.voltages_clipped += 1
+            batches[r].append((base + ch, v, sl[mi], ch))
             st.segments += 1
         res_ch, res_raw = [], []
-        lo, hi, rs = RAW_SENSOR_LOST + 1, (1 << 21) - 1, self.rscale
+        lo, hi, rs = REMNANT_SENSOR_LOST + 1, self.raw_max, self.rscale
         vm = self.v
         ramp = 0.0
         for b in batches:
@@ -180,7 +216,7 @@ class PlantServer:
                 y = self.plant.measure(np.fromiter((x[0] for x in mg), dtype=np.int64, count=len(mg)))
                 for x, yy in zip(mg, y.tolist()):
                     res_ch.append(x[3])
-                    res_raw.append(RAW_SENSOR_LOST if x[0] in self.sensor_lost
+                    res_raw.append(REMNANT_SENSOR_LOST if x[0] in self.sensor_lost
                                    else max(lo, min(hi, round(yy / rs))))
         if not res_ch:
             return []
@@ -205,7 +241,7 @@ class PlantServer:
         n = len(ids)
         if n == 0:
             return []
-        good = self.node_ok[ids & 0xF] & ((ids & 0x7F0) == self.drive_base)
+        good = self.node_ok[ids & NODE_MASK] & ((ids & BASE_MASK) == self.drive_base)
         if not good.all():
             st.frames_bad += int((~good).sum())
             ids, data = ids[good], data[good]
@@ -266,9 +302,9 @@ class PlantServer:
         y = np.concatenate(m_val)
         o = np.argsort(mp, kind="stable")  # back to segment order (grouped by frame)
         mp, y = mp[o], y[o]
-        raw = np.clip(np.rint(y / self.rscale), RAW_SENSOR_LOST + 1, (1 << 21) - 1).astype(np.int64)
+        raw = np.clip(np.rint(y / self.rscale), REMNANT_SENSOR_LOST + 1, self.raw_max).astype(np.int64)
         if self.sensor_lost:
-            raw[np.isin(glob[mp], list(self.sensor_lost))] = RAW_SENSOR_LOST
+            raw[np.isin(glob[mp], list(self.sensor_lost))] = REMNANT_SENSOR_LOST
         mf = frame[mp]
         mch = local[mp]
         slew_seg = slews[mf].astype(np.float64) * 1000.0  # V/s
@@ -279,7 +315,7 @@ class PlantServer:
         starts = np.r_[0, np.nonzero(mf[1:] != mf[:-1])[0] + 1]
         counts = np.diff(np.r_[starts, len(mf)])
         fr = mf[starts]
-        can_ids = (self.meas_base + (ids[fr] & 0xF)).tolist()
+        can_ids = (self.meas_base + (ids[fr] & NODE_MASK)).tolist()
         seq_f = np.asarray(seqs)[fr]
         ramp_f = np.maximum.reduceat(ramp_seg, starts).tolist()
         out = []
@@ -412,21 +448,25 @@ class PlantNode:
         return self.summary()
 
     def _account_other(self) -> None:
-        """Bus time of the other protocol traffic (commands, acks, status, heartbeats)."""
-        clk, st = self.clock, self.server.stats
+        """Bus time of the other protocol traffic (commands, acks, status, heartbeats); the
+        heartbeats' AMax checked against the plant's A_max."""
+        srv, clk, st = self.server, self.clock, self.server.stats
+        hb_base = srv.p.base("Heartbeat")
         now = time.monotonic()
         for rec in recv_records(self.other, 0.0, max_frames=1024):
             fd = len(rec) == CANFD_MTU
             cid = int.from_bytes(rec[:4], "little")
-            clk.seen(rec[4], fd=fd, brs=fd and bool(rec[5] & 1), eff=bool(cid & 0x80000000), now=now)
+            clk.seen(rec[4], fd=fd, brs=fd and bool(rec[5] & 1), eff=bool(cid & CAN_EFF_FLAG), now=now)
             st.frames_other += 1
+            if cid & BASE_MASK == hb_base and not cid & CAN_EFF_FLAG:
+                srv.check_heartbeat(cid & NODE_MASK, rec[8:8 + rec[4]])
 
     def _open_other(self, channel: str) -> socket.socket:
         p = self.server.p
         bases = [m.frame_id for m in p.db.messages if m.name not in ("DriveSegments", "Measurements")]
         s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
         s.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FD_FRAMES, 1)
-        flt = b"".join(struct.pack("=II", b, 0x7F0 | 0x80000000 | 0x40000000) for b in bases)
+        flt = b"".join(struct.pack("=II", b, BASE_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG) for b in bases)
         s.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FILTER, flt)
         s.bind((channel,))
         return s

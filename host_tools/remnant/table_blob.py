@@ -24,41 +24,32 @@ from pathlib import Path
 
 import numpy as np
 
+from remnant.wire import A_MAX_LIMIT_V, FORMATS, PARAMS, Error
+
 LEVELS = 64
 MAGIC = b"RMEV"
 VERSION = 1
 HEADER_SIZE = 64
 EV_FRAC_BITS = 30
-VOLT_FRAC_BITS = 11
-Y_FRAC_BITS = 20
-GAIN_FRAC_BITS = 16
+VOLT_FRAC_BITS = FORMATS["volt"].frac_bits
+Y_FRAC_BITS = FORMATS["remnant"].frac_bits
+GAIN_FRAC_BITS = FORMATS["gain"].frac_bits
 LAYOUT_PACKED_LOWER = 0
-A_MAX_WIRE = 511 * (1 << VOLT_FRAC_BITS)
-Y_WIRE_MIN = -(1 << 21)
-Y_WIRE_MAX = (1 << 21) - 1
+A_MAX_MIN_Q = 1 << VOLT_FRAC_BITS  # 1 V
+A_MAX_LIMIT_Q = A_MAX_LIMIT_V << VOLT_FRAC_BITS
+OFFSET_MIN_Q, OFFSET_MAX_Q = PARAMS["offset"].min_raw, PARAMS["offset"].max_raw
 
 _HEADER = struct.Struct("<4sHHHBBBBBBiiiI24sII")
 assert _HEADER.size == HEADER_SIZE
 
-#: Error names, as the firmware's RM_ERR_* (the numbers are the firmware's codes).
-ERRORS = {
-    "BLOB_MAGIC": 5,
-    "BLOB_VERSION": 6,
-    "BLOB_LEVELS": 7,
-    "BLOB_LENGTH": 8,
-    "BLOB_CRC": 9,
-    "BLOB_MONOTONE": 10,
-    "BLOB_A_MAX": 11,
-    "BLOB_FORMAT": 12,
-}
-
-
 class TableBlobError(ValueError):
-    """A blob the firmware would reject; ``code`` is the firmware's error name (e.g. BLOB_CRC)."""
+    """A blob the firmware would reject; ``code`` is the firmware's error name (e.g. BLOB_CRC,
+    a :class:`remnant.wire.Error` member name)."""
 
     def __init__(self, code: str, message: str):
         super().__init__(f"{code}: {message}")
         self.code = code
+        self.error = Error[code]
 
 
 def entries(levels: int = LEVELS) -> int:
@@ -152,12 +143,12 @@ def build_blob(W, a_max: float, *, gain: float | None = None, offset: float = 0.
     a_q = int(round(a_max * (1 << VOLT_FRAC_BITS)))
     g_q = int(round(g * (1 << GAIN_FRAC_BITS)))
     o_q = int(round(offset * (1 << Y_FRAC_BITS)))
-    if not (1 << VOLT_FRAC_BITS) <= a_q <= A_MAX_WIRE:
-        raise ValueError(f"a_max {a_max} V outside [1, 511] V (the wire range)")
+    if not A_MAX_MIN_Q <= a_q <= A_MAX_LIMIT_Q:
+        raise ValueError(f"a_max {a_max:g} V outside [1, {A_MAX_LIMIT_V}] V")
     if not 0 < g_q <= 0x7FFFFFFF:
         raise ValueError(f"gain {g} out of range")
-    if not Y_WIRE_MIN <= o_q <= Y_WIRE_MAX:
-        raise ValueError(f"offset {offset} out of range")
+    if not OFFSET_MIN_Q <= o_q <= OFFSET_MAX_Q:
+        raise ValueError(f"offset {offset:g} outside [{PARAMS['offset'].min:g}, {PARAMS['offset'].max:g}]")
     F = everett_nodes(quantize_cells(cells))
     tri = np.concatenate([F[i, : i + 1] for i in range(levels)]).astype("<i4")
     payload = tri.tobytes()
@@ -188,9 +179,9 @@ def read_blob(data: bytes, levels: int = LEVELS) -> Table:
         raise TableBlobError("BLOB_LENGTH", f"payload {plen} bytes, blob {len(data)} bytes")
     if zlib.crc32(data[HEADER_SIZE:], zlib.crc32(data[:60])) != crc:
         raise TableBlobError("BLOB_CRC", "CRC-32 mismatch")
-    if not (1 << VOLT_FRAC_BITS) <= a_q <= A_MAX_WIRE:
+    if not A_MAX_MIN_Q <= a_q <= A_MAX_LIMIT_Q:
         raise TableBlobError("BLOB_A_MAX", f"A_max {a_q / (1 << VOLT_FRAC_BITS)} V")
-    if g_q <= 0 or not Y_WIRE_MIN <= o_q <= Y_WIRE_MAX:
+    if g_q <= 0 or not OFFSET_MIN_Q <= o_q <= OFFSET_MAX_Q:
         raise TableBlobError("BLOB_FORMAT", "gain <= 0 or offset out of range")
     tri = np.frombuffer(data[HEADER_SIZE:], dtype="<i4").astype(np.int64)
     F = np.zeros((levels, levels), dtype=np.int64)

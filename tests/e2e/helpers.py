@@ -6,7 +6,8 @@
 * :class:`Proc`: ``stop()`` (SIGTERM, then SIGKILL after a grace period) and ``kill()``; always
   used through ``with`` or a fixture so nothing is left running.
 * :class:`NodeEmulator`: sends DriveSegments like a firmware node (reset, 0, pulse, 0 + measure
-  per channel) and collects the Measurements: exercises the plant before/without the node binary.
+  per channel; voltages as fractions of A_max, as the wire carries them) and collects the
+  Measurements: exercises the plant before/without the node binary.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 from remnant.demo import signal_group, stop_group
+from remnant.wire import AFRAC_SCALE, NODE_MASK, StopReason
 
 ROOT = Path(__file__).resolve().parents[2]
 PYTHON = os.environ.get("REMNANT_PYTHON", sys.executable)
@@ -138,11 +140,11 @@ def start_node(bus: str, log: Path, *, node=0, channels=256, table: Path | None 
 
 
 def wait_heartbeat(bus: str, node: int, timeout: float, proc: Proc | None = None) -> dict:
-    from remnant.can.bus import open_bus
+    from remnant.can.bus import kernel_filters, open_bus
     from remnant.can.codec import protocol
 
     p = protocol()
-    b = open_bus(bus, can_filters=[{"can_id": p.frame_id("Heartbeat", node), "can_mask": 0x7FF}])
+    b = open_bus(bus, can_filters=kernel_filters([p.base("Heartbeat")], nodes=[node]))
     try:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -165,20 +167,20 @@ class NodeEmulator:
     measure segments of 15 channels share a frame; waits for every measurement."""
 
     def __init__(self, bus_name: str, nodes=(0,), channels=256, a_max=400.0, paced_tx: bool = False) -> None:
-        from remnant.can.bus import RawSender, open_bus
+        from remnant.can.bus import RawSender, kernel_filters, open_bus
         from remnant.can.codec import protocol
 
         self.p = protocol()
         self.nodes = list(nodes)
         self.C = channels
         self.a_max = a_max
-        filters = [{"can_id": self.p.frame_id("Measurements", n), "can_mask": 0x7FF} for n in self.nodes]
+        filters = kernel_filters([self.p.base("Measurements")], nodes=self.nodes)
         self.bus = open_bus(bus_name, can_filters=filters, rcvbuf=8 << 20)
         self.tx = RawSender(self.bus)
         self.drive = self.p.fast("DriveSegments")
         self.meas = self.p.fast("Measurements")
         self.seq = {n: 0 for n in self.nodes}
-        self.q11 = 1 / self.drive.slot_scale("Voltage")
+        self.raw_per_volt = 1 / (AFRAC_SCALE * a_max)  # the plant must run with the same A_max
         self.rscale = self.meas.slot_scale("Remnant")
 
     def close(self) -> None:
@@ -197,11 +199,11 @@ class NodeEmulator:
             chans = np.arange(self.C)
             segs = []
             for c in chans:
-                segs.append((int(c), 0, int(round(-self.a_max * self.q11))))
+                segs.append((int(c), 0, int(round(-self.a_max * self.raw_per_volt))))
             for c in chans:
                 segs.append((int(c), 0, 0))
             for c in chans:
-                segs.append((int(c), 0, int(round(A[c] * self.q11))))
+                segs.append((int(c), 0, int(round(A[c] * self.raw_per_volt))))
             for c in chans:
                 segs.append((int(c), 1, 0))
             want += len(chans)
@@ -221,7 +223,7 @@ class NodeEmulator:
                 can_id = int.from_bytes(rec[:4], "little")
                 hdr, slots = self.meas.unpack(rec[8:72])
                 for ch, raw in slots:
-                    got[can_id & 0xF][ch] = raw * self.rscale
+                    got[can_id & NODE_MASK][ch] = raw * self.rscale
                     have += 1
         return got, time.monotonic() - t0
 
@@ -245,7 +247,7 @@ class Supervisor:
     every node has converged."""
 
     def __init__(self, bus_name: str, nodes, targets: dict, law: str = "safe_secant",
-                 measurement_timeout_us: int = 1_000_000) -> None:
+                 measurement_timeout_us: int | None = None) -> None:
         from remnant.can.bus import open_bus
         from remnant.can.client import NodeClient, operator_filters
         from remnant.can.codec import protocol
@@ -260,15 +262,14 @@ class Supervisor:
         self.uptime = {}
         self.restarts = {n: 0 for n in self.nodes}
         self.recoveries = 0
-        # the node's default 100 ms measurement timeout is tight on a loaded 2-core VM
-        self.timeout_us = measurement_timeout_us
+        self.timeout_us = measurement_timeout_us  # None: the node's default (the schema's)
 
     def close(self):
         self.bus.shutdown()
 
     def program(self, node):
-        if self.timeout_us:
-            self.c.command(node, "SET_PARAM", param_id=33, value=self.timeout_us)  # TIMEOUT_US
+        if self.timeout_us is not None:
+            self.c.set_param(node, "timeout_us", self.timeout_us)
         self.c.command(node, "SELECT_LAW", law=self.law)
         self.c.set_targets(node, list(enumerate(float(v) for v in self.targets[node])))
         self.c.command(node, "START")
@@ -306,8 +307,8 @@ class Supervisor:
             if set(hb) != set(self.nodes) or any(h["Active"] for h in hb.values()):
                 continue
             rows = {n: self.c.query(n, 0, 0, timeout=1.0) for n in self.nodes}
-            conv = self.p.value_of("ChannelStatus", "Ch0_StopReason", "CONVERGED")
-            bad = {n: [r for r in rs if r["stop_reason"] != conv] for n, rs in rows.items()}
+            bad = {n: [r for r in rs if r["stop_reason"] != StopReason.CONVERGED]
+                   for n, rs in rows.items()}
             if not any(bad.values()):
                 return rows
             for n, rs in bad.items():

@@ -5,6 +5,7 @@ import cantools
 import numpy as np
 import pytest
 
+from remnant import wire
 from remnant.can.codec import Protocol
 from remnant.can.dbc import dbc_path
 
@@ -16,7 +17,7 @@ def proto():
 
 @pytest.fixture(scope="module")
 def masked_db():
-    return cantools.database.load_file(str(dbc_path()), frame_id_mask=0x7F0)
+    return cantools.database.load_file(str(dbc_path()), frame_id_mask=wire.BASE_MASK)
 
 
 def _random_raw(msg, rng):
@@ -33,9 +34,11 @@ def _random_raw(msg, rng):
 
 
 def test_every_message_is_fd_and_at_node_zero(proto):
+    bases = {name: base for base, name in wire.MESSAGE_NAMES.items()}
     for m in proto.db.messages:
-        assert m.frame_id & 0xF == 0
-        assert m.length in (8, 12, 16, 64)
+        assert m.frame_id & wire.NODE_MASK == 0
+        assert m.length == wire.LENGTHS[m.name]
+        assert m.frame_id == bases[m.name]
         assert proto.frame_id(m.name, 5) == m.frame_id + 5
         assert proto.split_id(m.frame_id + 5) == (m.frame_id, 5)
         assert proto.name_of(m.frame_id + 15) == m.name
@@ -102,8 +105,22 @@ def test_drive_segments_layout_as_documented(proto):
     lay = proto.fast("DriveSegments")
     assert lay.slot_fields == ("Channel", "Measure", "Voltage")
     assert lay.n_slots == 15
-    assert lay.slot_scale("Voltage") == 1 / 2048
-    assert proto.fast("Measurements").slot_scale("Remnant") == 2.0 ** -20
+    assert lay.slot_scale("Voltage") == wire.AFRAC_SCALE  # a fraction of the node's A_max
+    assert proto.fast("Measurements").slot_scale("Remnant") == wire.REMNANT_SCALE
+
+
+def test_fast_layouts_agree_with_the_generated_wire_fields(proto):
+    """The DBC (read by cantools) and wire.py (generated from the same schema) describe every
+    field alike: the plant's fast path and the host constants cannot drift apart."""
+    for m in proto.db.messages:
+        lay = proto.fast(m.name)
+        fields = wire.FIELDS[m.name]
+        assert [f.name for f in lay.header] == [f.name for f in fields.values() if not f.slot]
+        assert lay.slot_fields == tuple(f.name for f in fields.values() if f.slot)
+        assert lay.n_slots == wire.SLOTS.get(m.name, 0)
+        for f in lay.header + [s for specs in lay.slot_specs[:1] for s in specs]:
+            w = fields[f.name.split("_", 1)[1] if f.name not in fields else f.name]
+            assert (f.start, f.length, f.signed, f.scale) == (w.start, w.bits, w.signed, w.scale)
 
 
 def test_slot_helpers(proto):

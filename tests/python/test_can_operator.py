@@ -1,5 +1,5 @@
-"""Operator commands (set, start, stop, abort, status, shape) against a tiny Python responder on
-python-can's virtual bus (host unit test; the e2e tests use the real node over vcan)."""
+"""Operator commands (set, get, start, stop, abort, status, shape) against a tiny Python responder
+on python-can's virtual bus (host unit test; the e2e tests use the real node over vcan)."""
 import threading
 import time
 import uuid
@@ -7,22 +7,27 @@ import uuid
 import can
 import pytest
 
-from remnant.can.client import Q11, Q20
+from remnant import wire
 from remnant.can.codec import Protocol
 from remnant.cli import main
+from remnant.wire import AFRAC_SCALE, PARAMS, REMNANT_SCALE, VOLT_SCALE, Error, Opcode
+
+Q20 = REMNANT_SCALE
+A_MAX = 200.0  # the responder's A_max (V): amplitudes on the wire are fractions of it
 
 
 class Responder(threading.Thread):
     """Answers like a node: CommandAck for every NodeCommand/SetTargets, ChannelStatus for QUERY,
-    a Heartbeat every 50 ms. Records what it received."""
+    SET_PARAM / GET_PARAM on raw values, a Heartbeat every 50 ms. Records what it received."""
 
-    def __init__(self, channel, node=0, channels=256, mute=False):
+    def __init__(self, channel, node=0, channels=256, mute=False, a_max=A_MAX):
         super().__init__(daemon=True)
         self.p = Protocol()
         self.bus = can.Bus(interface="virtual", channel=channel)
-        self.node, self.channels, self.mute = node, channels, mute
+        self.node, self.channels, self.mute, self.a_max = node, channels, mute, a_max
         self.targets = {}
         self.commands = []
+        self.params = {}  # (param id, channel or None) -> raw
         self.stop_evt = threading.Event()
 
     def ack(self, seq, op, result=0, detail=0):
@@ -34,8 +39,9 @@ class Responder(threading.Thread):
         last_hb = 0.0
         while not self.stop_evt.is_set():
             if time.monotonic() - last_hb > 0.05:
-                self.bus.send(self.p.encode("Heartbeat", self.node, {"Channels": self.channels,
-                                                                     "ProtocolVersion": 1}))
+                self.bus.send(self.p.encode("Heartbeat", self.node, {
+                    "Channels": self.channels, "ProtocolVersion": wire.PROTOCOL_VERSION,
+                    "AMax": round(self.a_max / VOLT_SCALE)}, scaling=False))
                 last_hb = time.monotonic()
             msg = self.bus.recv(timeout=0.01)
             if msg is None or self.mute:
@@ -52,9 +58,11 @@ class Responder(threading.Thread):
                 self.commands.append(s)
                 op = s["Opcode"]
                 n = s["ChannelCount"] or self.channels - s["ChannelFirst"]
-                if op == 1 and s["ChannelFirst"] >= self.channels:
-                    self.ack(s["Seq"], op, self.p.value_of("CommandAck", "Result", "BAD_CHANNEL"),
-                             s["ChannelFirst"])
+                if op in (Opcode.START, Opcode.GET_PARAM) and s["ChannelFirst"] >= self.channels:
+                    self.ack(s["Seq"], op, Error.BAD_CHANNEL, s["ChannelFirst"])
+                    continue
+                if op in (Opcode.SET_PARAM, Opcode.GET_PARAM):
+                    self.param(s, n)
                     continue
                 if op == 7:
                     for ch in range(self.channels):
@@ -64,11 +72,26 @@ class Responder(threading.Thread):
                     chans = list(range(s["ChannelFirst"], s["ChannelFirst"] + n))
                     for i in range(0, len(chans), 7):
                         slots = [{"Channel": ch, "State": 5, "StopReason": 1, "Law": 3,
-                                  "Iteration": ch % 9, "Amplitude": ch * 100,
+                                  "Iteration": ch % 9, "Amplitude": ch * 1000,
                                   "Error": -ch} for ch in chans[i:i + 7]]
                         sig = self.p.slot_signals("ChannelStatus", slots, {})
                         self.bus.send(self.p.encode("ChannelStatus", self.node, sig, scaling=False))
         self.bus.shutdown()
+
+    def param(self, s, n):
+        p = wire.PARAMS_BY_ID.get(s["ParamId"])
+        if p is None or (s["Opcode"] == Opcode.SET_PARAM and p.readonly):
+            self.ack(s["Seq"], s["Opcode"], Error.BAD_PARAM, s["ParamId"])
+            return
+        chans = range(s["ChannelFirst"], s["ChannelFirst"] + n) if p.scope == "channel" else [None]
+        if s["Opcode"] == Opcode.GET_PARAM:
+            ch = s["ChannelFirst"] if p.scope == "channel" else None
+            raw = round(self.a_max / VOLT_SCALE) if p.name == "a_max" else p.default_raw
+            self.ack(s["Seq"], s["Opcode"], 0, self.params.get((p.id, ch), raw))
+            return
+        for ch in chans:
+            self.params[(p.id, ch)] = s["Value"]
+        self.ack(s["Seq"], s["Opcode"], 0, n if p.scope == "channel" else 0)
 
 
 @pytest.fixture
@@ -137,7 +160,24 @@ def test_status_json_values(node, capsys):
     assert cli(chan, "status", "--channel", "9", "--json") == 0
     row = json.loads(capsys.readouterr().out.strip())
     assert row["channel"] == 9 and row["iteration"] == 0
-    assert row["amplitude"] == pytest.approx(900 * Q11) and row["error"] == pytest.approx(-9 * Q20)
+    # 9000 x 2^-19 of the node's A_max (its Heartbeat.AMax / GET_PARAM a_max)
+    assert row["amplitude_frac"] == pytest.approx(9000 * AFRAC_SCALE)
+    assert row["amplitude"] == pytest.approx(9000 * AFRAC_SCALE * A_MAX)
+    assert row["error"] == pytest.approx(-9 * Q20)
+
+
+def test_status_table_in_volts_of_the_node_a_max(capsys):
+    chan = f"t{uuid.uuid4().hex[:8]}"
+    r = Responder(chan, a_max=1200.0)
+    r.start()
+    try:
+        assert cli(chan, "status", "--channel", "100") == 0
+    finally:
+        r.stop_evt.set()
+        r.join(2)
+    out = capsys.readouterr().out
+    assert "A_max 1200 V" in out
+    assert f"{100_000 * AFRAC_SCALE * 1200.0:.2f}" in out  # 228.88 V
 
 
 def test_shape_zernike_sets_every_channel(node):
@@ -173,3 +213,109 @@ def test_missing_bus_is_a_clear_error(cmd, capsys):
     err = capsys.readouterr().err
     assert "remnant: error:" in err and "nosuchcan9" in err
     assert ("does not exist" in err) or ("no SocketCAN" in err)
+
+
+# ------------------------------------------------------------------ parameters by name
+def param_commands(r):
+    return [c for c in r.commands if c["Opcode"] in (Opcode.SET_PARAM, Opcode.GET_PARAM)]
+
+
+@pytest.mark.parametrize("name,text,raw", [
+    ("tol", "1e-3", 1049),  # round(1e-3 * 2^20)
+    ("tol", "1e-3FS", 1049),
+    ("a0", "500mV", 1024),
+    ("a0", "50 V", 50 * 2048),
+    ("a0", "0.05kV", 50 * 2048),
+    ("timeout_us", "2ms", 2000),
+    ("timeout_us", "1.5 s", 1_500_000),
+    ("max_iter", "30", 30),
+    ("fallback", "bisect", 1),
+    ("lambda", "12.5", 12.5 * 65536),
+    ("offset", "-0.25", -(1 << 18)),
+])
+def test_set_param_by_name_in_physical_units(node, capsys, name, text, raw):
+    r, chan = node
+    assert cli(chan, "set", "--channels", "2-5", "--param", name, text) == 0
+    c = param_commands(r)[-1]
+    assert (c["Opcode"], c["ParamId"], c["Value"]) == (Opcode.SET_PARAM, PARAMS[name].id, raw)
+    assert (c["ChannelFirst"], c["ChannelCount"]) == (2, 4)
+    assert f"{name} = " in capsys.readouterr().out
+
+
+def test_set_several_params_then_get_them_back(node, capsys):
+    import json
+
+    r, chan = node
+    assert cli(chan, "set", "--channel", "7", "--param", "tol", "2e-3", "--param", "a0", "75V") == 0
+    capsys.readouterr()
+    assert cli(chan, "get", "--channel", "7", "--param", "tol", "--param", "a0", "--json") == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [(x["name"], x["channel"], x["unit"]) for x in rows] == [("tol", 7, "FS"), ("a0", 7, "V")]
+    assert rows[0]["value"] == pytest.approx(2e-3, abs=Q20) and rows[0]["raw"] == 2097
+    assert rows[1]["value"] == 75.0
+    assert cli(chan, "get", "--param", "tol") == 0  # channel 0 still at the default
+    out = capsys.readouterr().out
+    assert "tol" in out and "0.001 FS" in out and "channel 0" in out
+
+
+def test_get_all_lists_every_parameter_with_defaults(node, capsys):
+    import json
+
+    r, chan = node
+    assert cli(chan, "get", "--all", "--json") == 0
+    rows = {x["name"]: x for x in map(json.loads, capsys.readouterr().out.splitlines())}
+    assert list(rows) == list(PARAMS)
+    assert rows["timeout_us"]["value"] == 1_000_000 and rows["timeout_us"]["channel"] is None
+    assert rows["a_max"]["value"] == A_MAX
+    gets = param_commands(r)
+    assert len(gets) == len(PARAMS) and {c["Opcode"] for c in gets} == {Opcode.GET_PARAM}
+
+
+@pytest.mark.parametrize("args,err", [
+    (["--param", "tol", "5"], "tol 5 outside [1e-06, 1] FS"),
+    (["--param", "tol", "0"], "tol 0 outside [1e-06, 1] FS"),
+    (["--param", "a0", "2500V"], "a0 2500 outside [0.0005, 2000] V, at most the node's a_max"),
+    (["--param", "max_iter", "2.5"], "max_iter 2.5: a whole number of pulses, in [1, 255] pulses"),
+    (["--param", "max_iter", "256"], "max_iter 256 outside [1, 255] pulses"),
+    (["--param", "a_max", "100"], "a_max is read-only"),
+    (["--param", "a0", "5ms"], "a0: unit 'ms' not accepted (V, mV, kV)"),
+    (["--param", "tol", "small"], "tol: 'small' is not a number"),
+    (["--param", "fallback", "sideways"], "fallback: 'sideways' is not a number or one of slope, bisect"),
+    (["--param", "nosuch", "1"], "unknown parameter 'nosuch' (known: tol, "),
+])
+def test_set_param_errors_are_one_line_and_send_nothing(node, capsys, args, err):
+    r, chan = node
+    assert cli(chan, "set", "--all", *args) == 2
+    msg = capsys.readouterr().err
+    assert msg.startswith("remnant: error: ") and msg.count("\n") == 1
+    assert err in msg
+    assert param_commands(r) == []
+
+
+def test_get_unknown_parameter_and_nothing_to_get(node, capsys):
+    r, chan = node
+    assert cli(chan, "get", "--param", "nosuch") == 2
+    assert "unknown parameter 'nosuch'" in capsys.readouterr().err
+    assert cli(chan, "get") == 2
+    assert "give --param NAME or --all" in capsys.readouterr().err
+
+
+def test_get_rejected_channel_is_a_clear_error(node, capsys):
+    r, chan = node
+    assert cli(chan, "get", "--param", "tol", "--channel", "300") == 2
+    assert "rejected GET_PARAM tol: BAD_CHANNEL (detail 300)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("cmd", ["set", "get"])
+def test_help_lists_every_parameter_with_unit_and_range(cmd, capsys):
+    from remnant import params
+
+    with pytest.raises(SystemExit) as exc:
+        main([cmd, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    for p in PARAMS.values():
+        line = next(ln for ln in out.splitlines() if ln.strip().startswith(p.name + " "))
+        assert p.scope in line
+        assert (params.range_text(p) if not p.enum else "slope|bisect") in line
+    assert "[1e-06, 1] FS" in out and "[1, 2147483647] us" in out and "read-only" in out

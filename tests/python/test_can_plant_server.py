@@ -1,13 +1,19 @@
 """The plant's protocol logic (PlantServer.handle) without a bus: segment batching, measurement
 frames (Seq, node in ID, up to 15 per frame), checked with cantools decoding of the same DBC.
 The plant here is a recording stand-in (y = last voltage / 1000); the real BatchPlant is used by
-the e2e tests."""
+the e2e tests. Drive voltages travel as fractions of A_max; the plant applies them in volts of its
+own A_max."""
 import numpy as np
 import pytest
 
-from remnant.can.codec import Protocol
-from remnant.plant_node import RAW_SENSOR_LOST, PlantServer, records_to_arrays
+import io
+
 from remnant.can.bus import pack_fd
+from remnant.can.codec import Protocol
+from remnant.plant_node import PlantServer, records_to_arrays
+from remnant.wire import AFRAC_SCALE, REMNANT_SCALE, REMNANT_SENSOR_LOST, VOLT_SCALE
+
+A_MAX = 400.0  # the plant's A_max in these tests (V)
 
 
 class Recorder:
@@ -28,11 +34,18 @@ class Recorder:
 P = Protocol()
 
 
-def drive_frame(node, seq, segs, slew=100):
+def drive_frame(node, seq, segs, slew=100, a_max=A_MAX):
+    """A DriveSegments frame from (channel, measure, volts) segments, encoded by cantools: the
+    voltage as the fraction of ``a_max`` the wire carries."""
     sig = P.slot_signals("DriveSegments",
-                         [{"Channel": c, "Measure": m, "Voltage": v} for c, m, v in segs],
+                         [{"Channel": c, "Measure": m, "Voltage": v / a_max} for c, m, v in segs],
                          {"Seq": seq, "Slew": slew})
     return P.encode("DriveSegments", node, sig)
+
+
+def server(n, nodes=(0,), a_max=A_MAX, **kw):
+    rec = Recorder(n * len(nodes))
+    return rec, PlantServer(rec, nodes=list(nodes), channels_per_node=n, a_max=a_max, proto=P, **kw)
 
 
 def run(server, msgs):
@@ -52,8 +65,7 @@ def decode_all(out):
 
 @pytest.mark.parametrize("nframes", [1, 3, 8])  # small (int path) and burst (numpy path)
 def test_iteration_segments_and_answers(nframes):
-    rec = Recorder(512)
-    srv = PlantServer(rec, nodes=[0, 1], channels_per_node=256, proto=P)
+    rec, srv = server(256, nodes=(0, 1))
     msgs = []
     for k in range(nframes):
         ch0 = 4 * k
@@ -67,7 +79,7 @@ def test_iteration_segments_and_answers(nframes):
         assert node == 1 and seq == (200 + k) & 0xFF
         assert [s["Channel"] for s in slots] == [4 * k + i for i in range(3)]
         for s in slots:
-            assert s["Remnant"] == pytest.approx(s["Channel"] / 2048 / 1000, abs=2 ** -20)
+            assert s["Remnant"] == pytest.approx(s["Channel"] / 2048 / 1000, abs=REMNANT_SCALE)
     # every channel saw its 4 segments in order, never twice in a batch
     seq_of = {}
     for b in rec.batches:
@@ -78,8 +90,7 @@ def test_iteration_segments_and_answers(nframes):
 
 
 def test_fifteen_measurements_per_frame_and_bad_channels():
-    rec = Recorder(256)
-    srv = PlantServer(rec, nodes=[0], channels_per_node=256, proto=P)
+    rec, srv = server(256)
     segs = [(c, 1, 10.0) for c in range(15)]
     out = decode_all(run(srv, [drive_frame(0, 7, segs), drive_frame(0, 8, [(300, 1, 1.0)]),
                                drive_frame(3, 9, [(1, 1, 1.0)])]))
@@ -89,27 +100,24 @@ def test_fifteen_measurements_per_frame_and_bad_channels():
 
 
 def test_sensor_lost_code():
-    rec = Recorder(256)
-    srv = PlantServer(rec, nodes=[0], channels_per_node=256, proto=P, sensor_lost={5})
+    rec, srv = server(256, sensor_lost={5})
     out = run(srv, [drive_frame(0, 1, [(5, 1, 3.0), (6, 1, 3.0)])])
     d = P.decode(out[0][0], out[0][1], scaling=False)
-    assert d.signals["Meas0_Remnant"] == RAW_SENSOR_LOST
-    assert d.signals["Meas1_Remnant"] != RAW_SENSOR_LOST
+    assert d.signals["Meas0_Remnant"] == REMNANT_SENSOR_LOST
+    assert d.signals["Meas1_Remnant"] != REMNANT_SENSOR_LOST
 
 
 def test_remnant_clipped_below_lost_code():
-    rec = Recorder(4)
+    rec, srv = server(4)
     rec.measure = lambda ch: np.full(len(ch), -5.0)
-    srv = PlantServer(rec, nodes=[0], channels_per_node=4, proto=P)
     out = run(srv, [drive_frame(0, 1, [(0, 1, 0.0)])])
     d = P.decode(out[0][0], out[0][1], scaling=False)
-    assert d.signals["Meas0_Remnant"] == RAW_SENSOR_LOST + 1
+    assert d.signals["Meas0_Remnant"] == REMNANT_SENSOR_LOST + 1
 
 
 @pytest.mark.parametrize("nframes", [1, 8])
 def test_ramp_time_of_measured_segment(nframes):
-    rec = Recorder(256)
-    srv = PlantServer(rec, nodes=[0], channels_per_node=256, proto=P)
+    rec, srv = server(256)
     msgs = [drive_frame(0, k, [(k, 0, 250.0), (k, 1, 0.0)], slew=100) for k in range(nframes)]
     recs = [pack_fd(m.arbitration_id, bytes(m.data)) for m in msgs]
     out = srv.handle(*records_to_arrays(recs)[::2])
@@ -120,8 +128,7 @@ def test_ramp_time_of_measured_segment(nframes):
 
 @pytest.mark.parametrize("nframes", [2, 6, 20])
 def test_two_nodes_interleaved_same_local_channels(nframes):
-    rec = Recorder(512)
-    srv = PlantServer(rec, nodes=[0, 1], channels_per_node=256, proto=P)
+    rec, srv = server(256, nodes=(0, 1))
     msgs = []
     for k in range(nframes):
         node = k % 2
@@ -133,4 +140,58 @@ def test_two_nodes_interleaved_same_local_channels(nframes):
     for k, (node, seq, slots) in enumerate(out):
         assert node == k % 2 and seq == k
         assert [s["Channel"] for s in slots] == [k // 2]
-        assert slots[0]["Remnant"] == pytest.approx((node + 1) / 1000, abs=2 ** -20)
+        assert slots[0]["Remnant"] == pytest.approx((node + 1) / 1000, abs=REMNANT_SCALE)
+
+
+# ------------------------------------------------------------------ voltages as fractions of A_max
+@pytest.mark.parametrize("a_max", [200.0, 1200.0, 2000.0])
+@pytest.mark.parametrize("nframes", [1, 8])  # int path and numpy path
+def test_fractions_applied_in_volts_of_the_plant_a_max(a_max, nframes):
+    rec, srv = server(16, a_max=a_max)
+    fractions = [-1.0, -0.5, 0.25, 1.0]
+    msgs = [drive_frame(0, k, [(k, 0, f * a_max) for f in fractions], a_max=a_max)
+            for k in range(nframes)]
+    run(srv, msgs)
+    applied = {}
+    for b in rec.batches:
+        for ch, v in b:
+            applied.setdefault(ch, []).append(v)
+    for k in range(nframes):
+        assert applied[k] == [f * a_max for f in fractions]
+    # the raw wire value is the fraction x 2^19: the same as cantools' physical value x A_max
+    raw = P.decode(msgs[0], scaling=False).signals["Seg1_Voltage"]
+    assert raw == -(1 << 18) and raw * AFRAC_SCALE * a_max == -0.5 * a_max
+
+
+@pytest.mark.parametrize("nframes", [1, 8])
+def test_voltages_beyond_a_max_are_clipped_and_counted(nframes):
+    rec, srv = server(16)
+    lay = P.fast("DriveSegments")
+    over = (1 << 19) + 1000  # fits the 21-bit field, beyond the +-2^19 of A_max
+    recs = [pack_fd(P.frame_id("DriveSegments", 0),
+                    lay.pack({"Count": 2, "Seq": k, "Slew": 100}, [(k, 0, over), (k, 1, -over)]))
+            for k in range(nframes)]
+    srv.handle(*records_to_arrays(recs)[::2])
+    volts = [v for b in rec.batches for _ch, v in b]
+    assert max(volts) == A_MAX and min(volts) == -A_MAX
+    assert srv.stats.voltages_clipped == 2 * nframes
+
+
+def heartbeat(node, a_max_v=None, a_max_raw=None):
+    raw = a_max_raw if a_max_raw is not None else round(a_max_v / VOLT_SCALE)
+    return P.fast("Heartbeat").pack({"ProtocolVersion": 2, "Channels": 16, "AMax": raw})
+
+
+def test_heartbeat_a_max_mismatch_warns_once_per_node():
+    out = io.StringIO()
+    rec, srv = server(16, nodes=(0, 1), out=out)
+    lsb = round(A_MAX / VOLT_SCALE)
+    assert srv.check_heartbeat(0, heartbeat(0, a_max_raw=lsb + 1)) is None  # within 1 LSB
+    assert srv.check_heartbeat(0, heartbeat(0, a_max_raw=lsb - 1)) is None
+    msg = srv.check_heartbeat(1, heartbeat(1, 200.0))
+    assert msg is not None and "node 1 has A_max 200 V, the plant 400 V" in msg
+    assert srv.check_heartbeat(1, heartbeat(1, 200.0)) is None  # once
+    assert srv.check_heartbeat(0, heartbeat(0, 1200.0)) is not None  # per node
+    assert srv.check_heartbeat(5, heartbeat(5, 200.0)) is None  # a node the plant does not serve
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2 and all(ln.startswith("plant: warning: node") for ln in lines)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from remnant import table_blob as tb
+from remnant import wire
 
 
 def uniform_weights(n: int) -> np.ndarray:
@@ -95,7 +96,7 @@ def _bad(blob: bytes, off: int, data: bytes, fix_crc: bool = True) -> bytes:
         (lambda b: _bad(b, 28, struct.pack("<I", 8316)), "BLOB_LENGTH"),
         (lambda b: _bad(b, 200, b"\x55", fix_crc=False), "BLOB_CRC"),
         (lambda b: _bad(b, 16, struct.pack("<i", 0)), "BLOB_A_MAX"),
-        (lambda b: _bad(b, 16, struct.pack("<i", 512 * 2048)), "BLOB_A_MAX"),
+        (lambda b: _bad(b, 16, struct.pack("<i", tb.A_MAX_LIMIT_Q + 1)), "BLOB_A_MAX"),
         (lambda b: _bad(b, 20, struct.pack("<i", 0)), "BLOB_FORMAT"),
         (lambda b: _bad(b, 64 + 4 * (5 * 6 // 2 + 5), struct.pack("<i", 7)), "BLOB_MONOTONE"),
         (lambda b: _bad(b, 64 + 4 * (30 * 31 // 2 + 10), struct.pack("<i", 1 << 29)), "BLOB_MONOTONE"),
@@ -106,18 +107,30 @@ def test_rejects_like_the_firmware(mutate, code):
     with pytest.raises(tb.TableBlobError) as exc:
         tb.read_blob(mutate(blob))
     assert exc.value.code == code
-    assert code in tb.ERRORS
+    assert code in wire.Error.__members__
 
 
 def test_build_refuses_bad_input():
-    with pytest.raises(ValueError):
-        tb.build_blob(uniform_weights(10), 600.0)  # beyond the 511 V wire range
+    with pytest.raises(ValueError, match=f"outside \\[1, {wire.A_MAX_LIMIT_V}\\] V"):
+        tb.build_blob(uniform_weights(10), wire.A_MAX_LIMIT_V + 1.0)
     with pytest.raises(ValueError):
         tb.build_blob(-uniform_weights(10), 400.0)
     with pytest.raises(ValueError):
         tb.build_blob(np.zeros((10, 10)), 400.0)
     with pytest.raises(ValueError):
         tb.build_blob(np.ones((3, 4)), 400.0)
+
+
+@pytest.mark.parametrize("a_max", [1200.0, float(wire.A_MAX_LIMIT_V)])
+def test_a_max_up_to_the_schema_limit(a_max, tmp_path):
+    from remnant.cli import main
+
+    assert tb.read_blob(tb.build_blob(uniform_weights(20), a_max)).a_max == a_max
+    src = tmp_path / "w.npy"
+    np.save(src, uniform_weights(20))
+    out = tmp_path / "t.bin"
+    assert main(["table", "build", "--weights", str(src), "--a-max", f"{a_max:g}", "-o", str(out)]) == 0
+    assert tb.read_blob(out.read_bytes()).a_max == a_max
 
 
 def test_gain_and_offset_fields():

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from remnant.cli import CliError
+from remnant.wire import BASE_MASK
 
 # struct canfd_frame { canid_t can_id; __u8 len; __u8 flags; __u8 __res0; __u8 __res1; __u8 data[64]; }
 CANFD_FRAME = struct.Struct("=IBBBB64s")
@@ -105,7 +106,7 @@ def _setbuf(sock: socket.socket, opt: int, force_opt: int, size: int) -> None:
         sock.setsockopt(socket.SOL_SOCKET, opt, size)
 
 
-def kernel_filters(base_ids: list[int], mask: int = 0x7F0, nodes: list[int] | None = None) -> list[dict]:
+def kernel_filters(base_ids: list[int], mask: int = BASE_MASK, nodes: list[int] | None = None) -> list[dict]:
     """Kernel filters for messages ``base + node``: one filter per base (any node) or one per
     (base, node) when ``nodes`` is given."""
     if nodes is None:

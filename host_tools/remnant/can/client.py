@@ -13,15 +13,14 @@ import time
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
-from remnant.can.bus import TxStats, send_message
+from remnant import params
+from remnant.can.bus import TxStats, kernel_filters, send_message
 from remnant.can.codec import Protocol, protocol
 from remnant.cli import CliError
+from remnant.wire import AFRAC_SCALE, FIELDS, REMNANT_SCALE, VOLT_SCALE, Opcode
 
-OPCODES = {"START": 1, "STOP": 2, "ABORT": 3, "QUERY": 4, "SELECT_LAW": 5, "SET_PARAM": 6,
-           "SET_TARGET_ALL": 7, "CLEAR_FAULT": 8, "SET_TARGETS": 64}
-Q20 = 2.0 ** -20  # remnant / target / error (Q11.20)
-Q11 = 1.0 / 2048  # voltage (Q20.11)
-TARGET_MIN, TARGET_MAX = -2.0, 2.0 - Q20
+TARGET_MIN, TARGET_MAX = (v * REMNANT_SCALE for v in (FIELDS["SetTargets"]["Target"].min_raw,
+                                                       FIELDS["SetTargets"]["Target"].max_raw))
 
 
 class NoAnswer(CliError):
@@ -60,6 +59,7 @@ class NodeClient:
         self.seq = _seq_start()
         self.tx = TxStats()
         self._pending: list = []  # frames received while waiting for something else
+        self._a_max: dict[int, float] = {}  # node -> its A_max (V), from Heartbeat.AMax / GET_PARAM
 
     # ------------------------------------------------------------ low level
     def _next_seq(self) -> int:
@@ -85,10 +85,12 @@ class NodeClient:
                     return
             if msg.is_error_frame or msg.is_extended_id:
                 continue
-            if bases is not None and (msg.arbitration_id & 0x7F0) not in bases:
+            if bases is not None and self.p.split_id(msg.arbitration_id)[0] not in bases:
                 continue
             d = self.p.decode(msg, scaling=False)
             if d is not None:
+                if d.name == "Heartbeat" and "AMax" in d.signals:
+                    self._a_max[d.node] = d.signals["AMax"] * VOLT_SCALE
                 yield d
 
     def _wait_ack(self, node: int, seq: int, opcode: int, timeout: float, what: str,
@@ -111,15 +113,52 @@ class NodeClient:
     # ------------------------------------------------------------ commands
     def command(self, node: int, opcode: str | int, *, channel_first: int = 0,
                 channel_count: int = 0, law: int = 0, param_id: int = 0, value: int = 0,
-                timeout: float | None = None, collect: list | None = None) -> Ack:
-        op = OPCODES[opcode] if isinstance(opcode, str) else int(opcode)
+                timeout: float | None = None, collect: list | None = None,
+                what: str | None = None) -> Ack:
+        """One NodeCommand (``opcode``: an :class:`~remnant.wire.Opcode` or its name), acked."""
+        op = Opcode[opcode] if isinstance(opcode, str) else Opcode(opcode)
         seq = self._next_seq()
         self.send("NodeCommand", node, {
-            "Opcode": op, "Seq": seq, "ChannelFirst": channel_first, "ChannelCount": channel_count,
-            "Law": law, "ParamId": param_id, "Value": value}, scaling=False)
-        name = opcode if isinstance(opcode, str) else str(opcode)
-        return self._wait_ack(node, seq, op, self.timeout if timeout is None else timeout, name,
-                              collect)
+            "Opcode": int(op), "Seq": seq, "ChannelFirst": channel_first,
+            "ChannelCount": channel_count, "Law": int(law), "ParamId": int(param_id),
+            "Value": int(value)}, scaling=False)
+        return self._wait_ack(node, seq, int(op), self.timeout if timeout is None else timeout,
+                              what or op.name, collect)
+
+    def set_param(self, node: int, name: str, value: float, *, channel_first: int = 0,
+                  channel_count: int = 0, timeout: float | None = None) -> Ack:
+        """SET_PARAM ``name`` = ``value`` (physical, the parameter's unit) on the channel range
+        (channel scope) or the node; :class:`CliError` naming the range when out of it."""
+        p = params.lookup(name)
+        raw = params.to_raw(p, value)
+        return self.command(node, "SET_PARAM", channel_first=channel_first,
+                            channel_count=channel_count, param_id=p.id, value=raw,
+                            timeout=timeout, what=f"SET_PARAM {p.name}")
+
+    def get_param_raw(self, node: int, name: str, channel: int = 0,
+                      timeout: float | None = None) -> int:
+        """GET_PARAM: the raw value of ``name`` (of ``channel`` for a channel parameter)."""
+        p = params.lookup(name)
+        ack = self.command(node, "GET_PARAM", channel_first=channel, channel_count=1,
+                           param_id=p.id, timeout=timeout, what=f"GET_PARAM {p.name}")
+        return ack.detail
+
+    def get_param(self, node: int, name: str, channel: int = 0,
+                  timeout: float | None = None) -> float:
+        """GET_PARAM: ``name`` in its physical unit."""
+        return params.lookup(name).to_physical(self.get_param_raw(node, name, channel, timeout))
+
+    def a_max(self, node: int, timeout: float | None = None) -> float:
+        """The node's A_max in volts (drive voltages on the wire are fractions of it): the last
+        Heartbeat.AMax seen, else GET_PARAM a_max, else the next Heartbeat."""
+        v = self._a_max.get(node)
+        if v is None:
+            try:
+                v = self.get_param(node, "a_max", timeout=timeout)
+            except Rejected:  # a node that does not answer GET_PARAM a_max
+                v = self.heartbeat(node)["AMax"] * VOLT_SCALE
+            self._a_max[node] = v
+        return v
 
     def set_targets(self, node: int, targets: Iterable[tuple[int, float]],
                     timeout: float | None = None) -> list[Ack]:
@@ -133,22 +172,24 @@ class NodeClient:
         for i in range(0, len(items), lay.n_slots):
             chunk = items[i:i + lay.n_slots]
             seq = self._next_seq()
-            slots = [(ch, int(round(t / Q20))) for ch, t in chunk]
+            slots = [(ch, int(round(t / REMNANT_SCALE))) for ch, t in chunk]
             data = lay.pack({"Seq": seq, "Count": len(chunk)}, slots)
             import can
 
             send_message(self.bus, can.Message(arbitration_id=self.p.frame_id("SetTargets", node),
                                                is_extended_id=False, is_fd=True,
                                                bitrate_switch=True, data=data), self.tx)
-            acks.append(self._wait_ack(node, seq, OPCODES["SET_TARGETS"],
+            acks.append(self._wait_ack(node, seq, int(Opcode.SET_TARGETS),
                                        self.timeout if timeout is None else timeout,
                                        f"SetTargets ({len(chunk)} channels from {chunk[0][0]})"))
         return acks
 
     def query(self, node: int, first: int = 0, count: int = 0, timeout: float | None = None) -> list[dict]:
         """QUERY -> ChannelStatus of the addressed channels (count 0 = all), sorted by channel.
-        Each status: channel, state, stop_reason, law, iteration, amplitude (V), error (FS)."""
+        Each status: channel, state, stop_reason, law, iteration, amplitude (V, with the node's
+        A_max), amplitude_frac (fraction of A_max), error (FS)."""
         timeout = self.timeout if timeout is None else timeout
+        a_max = self.a_max(node, timeout)
         got: list = []
         ack = self.command(node, "QUERY", channel_first=first, channel_count=count,
                            timeout=timeout, collect=got)
@@ -160,7 +201,9 @@ class NodeClient:
                 statuses[s["Channel"]] = {
                     "channel": s["Channel"], "state": s["State"], "stop_reason": s["StopReason"],
                     "law": s["Law"], "iteration": s["Iteration"],
-                    "amplitude": s["Amplitude"] * Q11, "error": s["Error"] * Q20}
+                    "amplitude": s["Amplitude"] * AFRAC_SCALE * a_max,
+                    "amplitude_frac": s["Amplitude"] * AFRAC_SCALE,
+                    "error": s["Error"] * REMNANT_SCALE}
 
         for d in got:
             take(d)
@@ -199,5 +242,4 @@ class NodeClient:
 def operator_filters(proto: Protocol, nodes: Sequence[int],
                      kinds: Sequence[str] = ("CommandAck", "ChannelStatus", "NodeError", "Heartbeat")) -> list[dict]:
     """Kernel filters for what the host listens to from ``nodes``."""
-    return [{"can_id": proto.frame_id(n_, node), "can_mask": 0x7FF, "extended": False}
-            for n_ in kinds for node in nodes]
+    return kernel_filters([proto.base(k) for k in kinds], nodes=list(nodes))

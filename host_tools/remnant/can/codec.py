@@ -21,10 +21,7 @@ from functools import lru_cache
 from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 from remnant.can.dbc import load_database
-
-NODE_MASK = 0x00F
-BASE_MASK = 0x7F0
-MAX_NODES = 16
+from remnant.wire import BASE_MASK, MAX_NODES, NODE_MASK
 
 _SLOT_RE = re.compile(r"^([A-Za-z]+?)(\d+)_(\w+)$")
 
@@ -312,7 +309,3 @@ def protocol() -> Protocol:
     """The protocol of the installed/source DBC (cached)."""
     return Protocol()
 
-
-# Q formats of the wire (the DBC's factors; kept as helpers for raw-integer code paths)
-def q_from_float(x: float, scale: float) -> int:
-    return int(round(x / scale))

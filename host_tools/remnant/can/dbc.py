@@ -1,8 +1,8 @@
 """Where the CAN contract (``remnant.dbc``) is found: the one place that knows.
 
-Order: ``$REMNANT_DBC`` (a path, for experiments), the copy installed in the package
-(``remnant/remnant.dbc``, via importlib.resources), then ``<repo>/protocol/remnant.dbc`` when
-running from the source tree.
+Order: ``$REMNANT_DBC`` (a path, for experiments), ``<repo>/protocol/remnant.dbc`` when running
+from a source tree (an editable install's package copy is only as new as the last install), then
+the copy installed in the package (``remnant/remnant.dbc``, via importlib.resources).
 """
 from __future__ import annotations
 
@@ -23,7 +23,9 @@ def dbc_path() -> Path:
         if p.is_file():
             return p
         raise FileNotFoundError(f"REMNANT_DBC={env} does not exist")
-    tried = []
+    if SOURCE_TREE_DBC.is_file():
+        return SOURCE_TREE_DBC
+    tried = [str(SOURCE_TREE_DBC)]
     try:
         res = resources.files("remnant").joinpath(DBC_NAME)
         if res.is_file():
@@ -31,9 +33,6 @@ def dbc_path() -> Path:
         tried.append(str(res))
     except (ModuleNotFoundError, TypeError):  # pragma: no cover - odd installs
         pass
-    if SOURCE_TREE_DBC.is_file():
-        return SOURCE_TREE_DBC
-    tried.append(str(SOURCE_TREE_DBC))
     raise FileNotFoundError("remnant.dbc not found (looked at: " + ", ".join(tried) + ")")
 
 

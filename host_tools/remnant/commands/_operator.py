@@ -8,15 +8,19 @@ import os
 from contextlib import contextmanager
 
 from remnant.cli import CliError
+from remnant.wire import FIELDS, MAX_NODES, Law
 
-LAWS = {"baseline": 0, "newton": 1, "secant": 2, "safe_secant": 3, "safe-secant": 3}
+CHANNEL_MAX = FIELDS["NodeCommand"]["ChannelFirst"].max_raw  # channels are local to the node
+
+#: CLI names of the laws: the schema's, lower case (``safe_secant``, also ``safe-secant``).
+LAWS = {**{law.name.lower(): law for law in Law}, **{law.name.lower().replace("_", "-"): law for law in Law}}
 
 
 def add_bus_args(p: argparse.ArgumentParser, *, node: bool = True) -> None:
     p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"),
                    help="CAN FD interface (default $REMNANT_BUS or vcan0)")
     if node:
-        p.add_argument("--node", type=int, default=0, help="node number 0..15 (default 0)")
+        p.add_argument("--node", type=int, default=0, help=f"node number 0..{MAX_NODES - 1} (default 0)")
     p.add_argument("--timeout", type=float, default=0.5,
                    help="seconds to wait for the node's answer (default 0.5)")
     p.add_argument("--interface", default="socketcan", help=argparse.SUPPRESS)
@@ -32,23 +36,23 @@ def add_channel_args(p: argparse.ArgumentParser, *, required: bool = False) -> N
 def channel_range(args) -> tuple[int, int]:
     """(first, count) of the selected channels; count 0 = all."""
     if getattr(args, "channel", None) is not None:
-        if not 0 <= args.channel < 1024:
-            raise CliError(f"channel {args.channel} out of range 0..1023")
+        if not 0 <= args.channel <= CHANNEL_MAX:
+            raise CliError(f"channel {args.channel} out of range 0..{CHANNEL_MAX}")
         return args.channel, 1
     if getattr(args, "channels", None):
         try:
             a, b = (int(v) for v in args.channels.split("-"))
         except ValueError:
             raise CliError(f"--channels must be FIRST-LAST, got {args.channels!r}") from None
-        if not 0 <= a <= b < 1024:
+        if not 0 <= a <= b <= CHANNEL_MAX:
             raise CliError(f"bad channel range {args.channels}")
         return a, b - a + 1
     return 0, 0
 
 
 def check_node(node: int) -> None:
-    if not 0 <= node <= 15:
-        raise CliError(f"node {node} out of range 0..15")
+    if not 0 <= node < MAX_NODES:
+        raise CliError(f"node {node} out of range 0..{MAX_NODES - 1}")
 
 
 @contextmanager

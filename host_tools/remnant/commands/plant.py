@@ -14,6 +14,9 @@ import os
 import sys
 
 from remnant.cli import CliError
+from remnant.wire import A_MAX_LIMIT_V, FIELDS, MAX_NODES
+
+CHANNELS_MAX = FIELDS["Heartbeat"]["Channels"].max_raw
 
 NAME = "plant"
 HELP = "run the simulated plant node (Preisach actuators + sensor) for one or more firmware nodes"
@@ -24,8 +27,8 @@ def parse_nodes(text: str) -> list[int]:
         nodes = sorted({int(v) for v in text.split(",") if v.strip() != ""})
     except ValueError:
         raise CliError(f"--nodes must be a comma list of node numbers, got {text!r}") from None
-    if not nodes or any(not 0 <= n <= 15 for n in nodes):
-        raise CliError(f"--nodes must name nodes 0..15, got {text!r}")
+    if not nodes or any(not 0 <= n < MAX_NODES for n in nodes):
+        raise CliError(f"--nodes must name nodes 0..{MAX_NODES - 1}, got {text!r}")
     return nodes
 
 
@@ -35,7 +38,9 @@ def add_arguments(p):
     p.add_argument("--channels-per-node", type=int, default=256, help="channels of each node (256)")
     p.add_argument("--levels", type=int, default=2000,
                    help="Preisach grid n (default 2000: remnant steps 1e-3, within the tolerance)")
-    p.add_argument("--a-max", type=float, default=400.0, help="saturation amplitude in V (400)")
+    p.add_argument("--a-max", type=float, default=400.0,
+                   help=f"saturation amplitude in V, 1..{A_MAX_LIMIT_V} (400); drive fractions "
+                        "from the nodes are fractions of it (the node's table A_max)")
     p.add_argument("--weights", choices=("uniform", "gaussian"), default="uniform")
     p.add_argument("--weights-file", action="append", default=[], metavar="PATH",
                    help="weight matrix (.npy/.csv, remnant.weights) as a table; repeat for several "
@@ -68,9 +73,11 @@ def run(args):
     from remnant.plant_node import PlantConfig, PlantNode, PlantServer, build_plant, plant_filters
 
     nodes = parse_nodes(args.nodes)
+    if not 1.0 <= args.a_max <= A_MAX_LIMIT_V:
+        raise CliError(f"--a-max {args.a_max:g} outside [1, {A_MAX_LIMIT_V}] V")
     check_interface(args.bus)  # before building the plant: a missing bus fails at once
-    if not 1 <= args.channels_per_node <= 1024:
-        raise CliError("--channels-per-node must be 1..1024")
+    if not 1 <= args.channels_per_node <= CHANNELS_MAX:
+        raise CliError(f"--channels-per-node must be 1..{CHANNELS_MAX}")
     cfg = PlantConfig(nodes=nodes, channels_per_node=args.channels_per_node, levels=args.levels,
                       a_max=args.a_max, weights=args.weights, tables=args.tables,
                       gain_spread=args.gain_spread, offset_spread=args.offset_spread,
@@ -84,8 +91,8 @@ def run(args):
         raise CliError(f"bad plant configuration: {exc}") from None
     proto = protocol()
     lost = {int(v) for v in args.sensor_lost.split(",") if v.strip()}
-    server = PlantServer(plant, nodes=nodes, channels_per_node=args.channels_per_node, proto=proto,
-                         sensor_lost=lost)
+    server = PlantServer(plant, nodes=nodes, channels_per_node=args.channels_per_node,
+                         a_max=args.a_max, proto=proto, sensor_lost=lost)
     bus = open_bus(args.bus, can_filters=plant_filters(proto, nodes), rcvbuf=4 << 20)
     clock = BusClock(args.bitrate, args.data_bitrate, paced=not args.unpaced)
     node = PlantNode(bus, server, clock, channel_name=args.bus, stats_interval=args.stats_interval,

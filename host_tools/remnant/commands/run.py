@@ -8,6 +8,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from remnant.wire import PARAMS, Law
+
 NAME = "run"
 HELP = "the demo: node + plant on vcan, set a Zernike shape, converge, summary and PNGs"
 
@@ -21,14 +23,14 @@ def add_arguments(p):
                    "build/firmware/port/linux/remnant-node)")
     p.add_argument("--tick-us", type=int, help="node control period (node default)")
     p.add_argument("--amplifiers", type=int, help="node amplifiers (node default)")
-    p.add_argument("--law", default="safe_secant",
-                   choices=("baseline", "newton", "secant", "safe_secant"))
+    p.add_argument("--law", default="safe_secant", choices=[law.name.lower() for law in Law])
     p.add_argument("--zernike", default="2,0", help="target mode n,m (default 2,0)")
     p.add_argument("--amplitude", type=float, default=0.1, help="mode amplitude (0.1)")
     p.add_argument("--offset", type=float, default=0.1, help="target offset (0.1)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to converge (120)")
-    p.add_argument("--measurement-timeout-ms", type=float, default=1000.0,
-                   help="node's measurement timeout (1000 ms; 0 = the node's default)")
+    p.add_argument("--measurement-timeout-ms", type=float, default=None,
+                   help="node's measurement timeout in ms (default: the node's, "
+                        f"{PARAMS['timeout_us'].default / 1000:g} ms)")
     p.add_argument("--unpaced", action="store_true", help="plant at vcan speed")
     p.add_argument("--log", action="store_true", help="also log the bus to OUT/run.blf")
     p.add_argument("--plant-arg", action="append", default=[], metavar="ARG",

@@ -4,13 +4,20 @@
     remnant set --node 0 --channels 0-15 --target 0.1   SetTargets, 15 channels per frame
     remnant set --node 0 --all --target 0.12            NodeCommand SET_TARGET_ALL
     remnant set --node 0 --all --law secant             NodeCommand SELECT_LAW
-    remnant set --node 0 --param 3 --value 100          NodeCommand SET_PARAM (raw core format)
+    remnant set --node 0 --param tol 1e-3               NodeCommand SET_PARAM (physical value)
+    remnant set --node 0 --channel 3 --param a0 50V --param max_iter 30
 """
+from remnant import params
 from remnant.cli import CliError
 from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect
+from remnant.wire import REMNANT_SCALE
 
 NAME = "set"
 HELP = "set targets (remnant, normalized full scale), the update law or a parameter of a node"
+EPILOG = params.help_table() + """
+
+channel parameters apply to the selected channels (default every channel), node parameters
+to the node; read them back with `remnant get`."""
 
 
 def add_arguments(p):
@@ -18,24 +25,33 @@ def add_arguments(p):
     add_channel_args(p)
     p.add_argument("--target", type=float, help="target remnant in normalized full scale [-2, 2)")
     p.add_argument("--law", choices=sorted(LAWS), help="update law of the selected channels")
-    p.add_argument("--param", type=int, help="SET_PARAM: parameter id (firmware core)")
-    p.add_argument("--value", type=int, help="SET_PARAM: raw value (i32, the core's format)")
+    p.add_argument("--param", nargs=2, action="append", metavar=("NAME", "VALUE"), default=[],
+                   help="SET_PARAM: parameter NAME to VALUE in its unit (list below); repeatable")
+
+
+def parse_params(pairs) -> list[tuple[object, int]]:
+    """(Param, raw value) of every ``--param NAME VALUE``, checked before anything is sent."""
+    out = []
+    for name, text in pairs:
+        p = params.lookup(name)
+        out.append((p, params.to_raw(p, params.parse(p, text))))
+    return out
 
 
 def run(args):
-    from remnant.can.client import Q20, TARGET_MAX, TARGET_MIN
+    from remnant.can.client import TARGET_MAX, TARGET_MIN
 
-    if args.target is None and args.law is None and args.param is None:
-        raise CliError("nothing to set: give --target, --law or --param/--value")
-    if (args.param is None) != (args.value is None):
-        raise CliError("--param and --value go together")
+    if args.target is None and args.law is None and not args.param:
+        raise CliError("nothing to set: give --target, --law or --param NAME VALUE")
+    if args.target is not None and not TARGET_MIN <= args.target <= TARGET_MAX:
+        raise CliError(f"target {args.target} outside [-2, 2)")
+    settings = parse_params(args.param)
     first, count = channel_range(args)
     with connect(args) as c:
         if args.target is not None:
-            if not TARGET_MIN <= args.target <= TARGET_MAX:
-                raise CliError(f"target {args.target} outside [-2, 2)")
             if count == 0:
-                ack = c.command(args.node, "SET_TARGET_ALL", value=int(round(args.target / Q20)))
+                ack = c.command(args.node, "SET_TARGET_ALL",
+                                value=int(round(args.target / REMNANT_SCALE)))
                 print(f"node {args.node}: target {args.target:g} for all channels ({ack.detail})")
             else:
                 c.set_targets(args.node, [(ch, args.target) for ch in range(first, first + count)])
@@ -44,8 +60,9 @@ def run(args):
             ack = c.command(args.node, "SELECT_LAW", channel_first=first, channel_count=count,
                             law=LAWS[args.law])
             print(f"node {args.node}: law {args.law} ({ack.detail} channels)")
-        if args.param is not None:
+        for p, raw in settings:
             ack = c.command(args.node, "SET_PARAM", channel_first=first, channel_count=count,
-                            param_id=args.param, value=args.value)
-            print(f"node {args.node}: parameter {args.param} = {args.value} ({ack.detail})")
+                            param_id=p.id, value=raw, what=f"SET_PARAM {p.name}")
+            where = f"{ack.detail} channels" if p.scope == "channel" else "node"
+            print(f"node {args.node}: {p.name} = {params.show(p, raw)} ({where})")
     return 0

@@ -1,4 +1,5 @@
-"""``remnant status``: a table of channel states (QUERY -> ChannelStatus frames)."""
+"""``remnant status``: a table of channel states (QUERY -> ChannelStatus frames). Amplitudes
+travel as fractions of the node's A_max; the table shows volts with the node's A_max."""
 from remnant.commands._operator import add_bus_args, add_channel_args, channel_range, connect
 
 NAME = "status"
@@ -17,20 +18,25 @@ def run(args):
     first, count = channel_range(args)
     with connect(args) as c:
         rows = c.query(args.node, first, count, timeout=max(args.timeout, 0.5))
-        names = {k: c.p.choices("ChannelStatus", f"Ch0_{k}") for k in ("State", "StopReason", "Law")}
+        a_max = c.a_max(args.node)
     if args.json:
         for r in rows:
             print(json.dumps(r))
         return 0
-    print_status_table(rows, names, title=f"node {args.node} on {args.bus}")
+    print_status_table(rows, title=f"node {args.node} on {args.bus}, A_max {a_max:g} V")
     return 0
 
 
-def print_status_table(rows, names, title=""):
+def print_status_table(rows, title=""):
     from collections import Counter
 
     from rich.console import Console
     from rich.table import Table
+
+    from remnant.wire import ChannelState, Law, StopReason
+
+    names = {"State": ChannelState, "StopReason": StopReason, "Law": Law}
+    names = {k: {int(m): m.name for m in e} for k, e in names.items()}
 
     t = Table(title=title, show_lines=False, pad_edge=False)
     for col in ("ch", "state", "stop", "law", "iter", "A [V]", "error"):

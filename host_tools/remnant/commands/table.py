@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from remnant.cli import CliError
+from remnant.wire import A_MAX_LIMIT_V
 
 NAME = "table"
 HELP = "build or inspect the firmware's Everett table blob (table.bin) from Preisach weights"
@@ -18,7 +19,8 @@ def add_arguments(p):
     b = sub.add_parser("build", help="write a table blob", description="write a table blob from weights")
     b.add_argument("--weights", default="uniform",
                    help="uniform | gaussian | PATH (.npy or CSV, n x n, W[i, j] alpha index i) [uniform]")
-    b.add_argument("--a-max", type=float, default=400.0, help="A_max in volts (<= 511) [400]")
+    b.add_argument("--a-max", type=float, default=400.0,
+                   help=f"A_max in volts, 1..{A_MAX_LIMIT_V} [400]")
     b.add_argument("--n", type=int, default=1000, help="relays per axis for uniform/gaussian [1000]")
     b.add_argument("--thresholds", choices=("centres", "nodes"), default="centres",
                    help="threshold placement of the weights [centres]")
