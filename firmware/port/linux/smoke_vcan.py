@@ -3,7 +3,9 @@
 
     tests/e2e/vm/run .venv/bin/python firmware/port/linux/smoke_vcan.py build/firmware/port/linux/remnant-node
 
-Starts the node, then plays host and plant with python-can + cantools (protocol/remnant.dbc):
+Starts the node, then plays host and plant with python-can + cantools (protocol/remnant.dbc);
+identifiers, lengths, slot counts, enum values and scales come from remnant.wire (generated
+from protocol/schema.toml):
 heartbeat period, CommandAck for good and malformed commands, QUERY -> ChannelStatus, targets,
 START with a toy plant answering measure=1 segments (remnant = a monotone curve of the pulse
 amplitude) until channels converge, SIGTERM -> every channel's last segment is 0 V and exit 0.
@@ -26,11 +28,16 @@ from pathlib import Path
 import can
 import cantools
 
+from remnant import wire
+from remnant.wire import ChannelState, Error, Message, Opcode, ParamId, StopReason
+
 ROOT = Path(__file__).resolve().parents[3]
 NODE = 2
 CH = 16
-DB = cantools.database.load_file(str(ROOT / "protocol" / "remnant.dbc"), frame_id_mask=0x7F0)
+DB = cantools.database.load_file(str(ROOT / "protocol" / "remnant.dbc"), frame_id_mask=wire.BASE_MASK)
 M = {m.name: m for m in DB.messages}
+BASE = {name: int(msg) for msg, name in wire.MESSAGE_NAMES.items()}
+FULL = 1 / wire.AFRAC_SCALE  # raw DriveSegments.Voltage of +A_max
 failures = []
 
 
@@ -51,7 +58,7 @@ def send(bus, name, node=NODE, length=None, **values):
     data = m.encode(full, scaling=False, strict=False)
     if length is not None:
         data = data[:length]
-    bus.send(can.Message(arbitration_id=m.frame_id + node, data=data, is_fd=True,
+    bus.send(can.Message(arbitration_id=BASE[name] + node, data=data, is_fd=True,
                          bitrate_switch=True, is_extended_id=False))
 
 
@@ -63,11 +70,11 @@ def collect(bus, seconds, until=None):
         if msg is None:
             break
         try:
-            m = DB.get_message_by_frame_id(msg.arbitration_id)
-        except KeyError:
+            name = wire.MESSAGE_NAMES[Message(msg.arbitration_id & wire.BASE_MASK)]
+        except ValueError:
             continue
-        d = m.decode(msg.data, decode_choices=False, scaling=False)
-        out.append((msg.timestamp, m.name, msg.arbitration_id & 0xF, d, msg))
+        d = M[name].decode(msg.data, decode_choices=False, scaling=False)
+        out.append((msg.timestamp, name, msg.arbitration_id & wire.NODE_MASK, d, msg))
         if until is not None and until(out[-1]):
             break
     return out
@@ -127,9 +134,11 @@ def stress(exe):
                                 stderr=subprocess.PIPE, text=True)
         try:
             collect(bus, 0.5)
-            send(bus, "NodeCommand", node=0, Opcode=6, Seq=1, ParamId=32, Value=65535)  # fast
-            send(bus, "NodeCommand", node=0, Opcode=7, Seq=2, Value=int(0.2 * 2 ** 20))
-            send(bus, "NodeCommand", node=0, Opcode=1, Seq=3)
+            send(bus, "NodeCommand", node=0, Opcode=Opcode.SET_PARAM, Seq=1, ParamId=ParamId.SLEW,
+                 Value=wire.PARAMS["slew"].max_raw)  # fast
+            send(bus, "NodeCommand", node=0, Opcode=Opcode.SET_TARGET_ALL, Seq=2,
+                 Value=round(0.2 / wire.REMNANT_SCALE))
+            send(bus, "NodeCommand", node=0, Opcode=Opcode.START, Seq=3)
             seqs, segs = [], 0
             f = collect(bus, 1.5)
             node.send_signal(signal.SIGTERM)
@@ -155,20 +164,22 @@ def stress(exe):
 def run(bus, node):
     f = collect(bus, 1.2)
     hb = [(t, d) for t, n, nd, d, _ in f if n == "Heartbeat" and nd == NODE]
-    check(len(hb) >= 8, f"heartbeats in 1.2 s: {len(hb)}")
+    check(len(hb) >= 8, f"heartbeats in 1.2 s: {len(hb)}")  # every wire.HEARTBEAT_MS
     if len(hb) >= 3:
         period = (hb[-1][0] - hb[0][0]) / (len(hb) - 1)
-        check(0.08 < period < 0.13, f"heartbeat period {period * 1000:.1f} ms")
-        check(hb[-1][1]["Channels"] == CH and hb[-1][1]["ProtocolVersion"] == 1,
+        check(0.8 * wire.HEARTBEAT_MS < period * 1000 < 1.3 * wire.HEARTBEAT_MS, f"heartbeat period {period * 1000:.1f} ms")
+        check(hb[-1][1]["Channels"] == CH and hb[-1][1]["ProtocolVersion"] == wire.PROTOCOL_VERSION,
               f"heartbeat content {hb[-1][1]}")
     raw = [msg for _, n, nd, _, msg in f if n == "Heartbeat"]
-    check(all(m.is_fd and m.bitrate_switch and len(m.data) == 16 for m in raw),
-          "heartbeats are CAN FD with BRS, 16 bytes")
+    check(all(m.is_fd and m.bitrate_switch and len(m.data) == wire.LENGTHS["Heartbeat"] for m in raw),
+          f"heartbeats are CAN FD with BRS, {wire.LENGTHS['Heartbeat']} bytes")
+    if hb:
+        check(hb[-1][1]["AMax"] == round(400 / wire.VOLT_SCALE), f"heartbeat A_max {hb[-1][1]['AMax']}")
 
-    send(bus, "NodeCommand", Opcode=4, Seq=1)  # QUERY all
+    send(bus, "NodeCommand", Opcode=Opcode.QUERY, Seq=1)  # all channels
     f = collect(bus, 0.5)
     a = acks(f, 1)
-    check(len(a) == 1 and a[0]["Result"] == 0 and a[0]["Detail"] == CH and a[0]["Opcode"] == 4,
+    check(len(a) == 1 and a[0]["Result"] == 0 and a[0]["Detail"] == CH and a[0]["Opcode"] == Opcode.QUERY,
           f"QUERY ack {a}")
     chs = set()
     for _, n, nd, d, _ in f:
@@ -176,24 +187,28 @@ def run(bus, node):
             chs |= {d[f"Ch{k}_Channel"] for k in range(d["Count"])}
     check(chs == set(range(CH)), f"QUERY -> ChannelStatus for {len(chs)} channels")
 
-    send(bus, "NodeCommand", Opcode=64, Seq=2)
-    send(bus, "NodeCommand", Opcode=5, Seq=3, Law=9)
-    send(bus, "NodeCommand", Opcode=1, Seq=4, ChannelFirst=10, ChannelCount=10)
-    send(bus, "NodeCommand", Opcode=1, Seq=5, length=8)
-    send(bus, "NodeCommand", node=NODE + 1, Opcode=4, Seq=6)
-    send(bus, "SetTargets", Seq=7, Count=16)
+    send(bus, "NodeCommand", Opcode=Opcode.SET_TARGETS, Seq=2)
+    send(bus, "NodeCommand", Opcode=Opcode.SELECT_LAW, Seq=3, Law=max(wire.Law) + 1)
+    send(bus, "NodeCommand", Opcode=Opcode.START, Seq=4, ChannelFirst=10, ChannelCount=10)
+    send(bus, "NodeCommand", Opcode=Opcode.START, Seq=5, length=8)
+    send(bus, "NodeCommand", node=NODE + 1, Opcode=Opcode.QUERY, Seq=6)
+    send(bus, "SetTargets", Seq=7, Count=wire.SLOTS["SetTargets"] + 1)
+    send(bus, "NodeCommand", Opcode=Opcode.GET_PARAM, Seq=8, ParamId=ParamId.A_MAX)
     f = collect(bus, 0.5)
     res = {d["Seq"]: d["Result"] for d in acks(f)}
-    check(res == {2: -15, 3: -16, 4: -14, 5: -32, 7: -33},
+    got = [d["Detail"] for d in acks(f, 8)]
+    check(got == [round(400 / wire.VOLT_SCALE)], f"GET_PARAM a_max -> Detail {got}")
+    check(res == {2: Error.BAD_OPCODE, 3: Error.BAD_LAW, 4: Error.BAD_CHANNEL,
+                  5: Error.BAD_LENGTH, 7: Error.BAD_COUNT, 8: Error.OK},
           f"malformed commands -> negative acks {res} (node {NODE + 1} frame ignored)")
 
     for first in (0, 15):
-        vals = {"Seq": 10 + first, "Count": min(15, CH - first)}
+        vals = {"Seq": 10 + first, "Count": min(wire.SLOTS["SetTargets"], CH - first)}
         for k in range(vals["Count"]):
             vals[f"Tgt{k}_Channel"] = first + k
-            vals[f"Tgt{k}_Target"] = int((0.05 + 0.02 * (first + k)) * 2 ** 20)
+            vals[f"Tgt{k}_Target"] = round((0.05 + 0.02 * (first + k)) / wire.REMNANT_SCALE)
         send(bus, "SetTargets", **vals)
-    send(bus, "NodeCommand", Opcode=1, Seq=20)  # START all
+    send(bus, "NodeCommand", Opcode=Opcode.START, Seq=20)  # all channels
     last_v, converged, seen_meas = {}, set(), 0
     amp = {}
     end = time.monotonic() + 8.0
@@ -206,7 +221,8 @@ def run(bus, node):
                 ok_acks += 1
             if n == "ChannelStatus":
                 for k in range(d["Count"]):
-                    if d[f"Ch{k}_State"] == 5 and d[f"Ch{k}_StopReason"] == 1:
+                    if (d[f"Ch{k}_State"] == ChannelState.HOLD
+                            and d[f"Ch{k}_StopReason"] == StopReason.CONVERGED):
                         converged.add(d[f"Ch{k}_Channel"])
             if n != "DriveSegments":
                 continue
@@ -214,15 +230,16 @@ def run(bus, node):
             for k in range(d["Count"]):
                 c, v = d[f"Seg{k}_Channel"], d[f"Seg{k}_Voltage"]
                 last_v[c] = v
-                if v == -400 * 2048:
+                if v == -FULL:  # the reset to -A_max
                     amp[c] = 0
                 else:
                     amp[c] = max(amp.get(c, 0), v)
                 if d[f"Seg{k}_Measure"]:
-                    y = -0.5 + (amp[c] / (400 * 2048)) ** 2  # toy monotone remnant curve
-                    meas.append((c, int(round(y * 2 ** 20))))
-            for i in range(0, len(meas), 15):
-                part = meas[i:i + 15]
+                    y = -0.5 + (amp[c] / FULL) ** 2  # toy monotone remnant curve
+                    meas.append((c, round(y / wire.REMNANT_SCALE)))
+            per = wire.SLOTS["Measurements"]
+            for i in range(0, len(meas), per):
+                part = meas[i:i + per]
                 vals = {"Count": len(part), "Seq": d["Seq"]}
                 for k, (c, y) in enumerate(part):
                     vals[f"Meas{k}_Channel"], vals[f"Meas{k}_Remnant"] = c, y
@@ -233,8 +250,8 @@ def run(bus, node):
     check(len(converged) == CH, f"channels converged (HOLD/CONVERGED): {len(converged)}/{CH}")
 
     # restart with new targets and stop it mid-way with SIGTERM
-    send(bus, "NodeCommand", Opcode=7, Seq=30, Value=int(0.3 * 2 ** 20))
-    send(bus, "NodeCommand", Opcode=1, Seq=31)
+    send(bus, "NodeCommand", Opcode=Opcode.SET_TARGET_ALL, Seq=30, Value=round(0.3 / wire.REMNANT_SCALE))
+    send(bus, "NodeCommand", Opcode=Opcode.START, Seq=31)
     f = collect(bus, 0.02)
     for _, n, nd, d, _ in f:
         if n == "DriveSegments" and nd == NODE:
