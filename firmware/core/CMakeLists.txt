@@ -1,20 +1,37 @@
 # remnant_core: the portable C11 controller core (fixed point, no heap, no float, no I/O).
 # remnant_core_nofp: the same sources built with -mgeneral-regs-only (x86-64 gcc), so any
-# floating-point use is a build error; part of `all`.
+# floating-point use is a build error; part of `all`. It links remnant_wire_nofp, the wire codec
+# built the same way (protocol/CMakeLists.txt).
+# Both link the wire contract (remnant_wire.h, generated from protocol/schema.toml) PUBLIC:
+# the parameter table, the defaults and the _Static_assert ties (wire_check.c) are made from it.
 set(RM_CORE_SOURCES
   src/table.c
+  src/table_uniform.c
   src/model.c
   src/law.c
-  src/core.c)
+  src/law_baseline.c
+  src/law_newton.c
+  src/law_secant.c
+  src/law_safe_secant.c
+  src/core.c
+  src/command.c
+  src/param.c
+  src/channel.c
+  src/scheduler.c
+  src/status.c
+  src/strerror.c
+  src/wire_check.c)
 set(RM_CORE_WARNINGS -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)
 
 add_library(remnant_core STATIC ${RM_CORE_SOURCES})
 target_include_directories(remnant_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(remnant_core PUBLIC remnant_wire)
 target_compile_options(remnant_core PRIVATE ${RM_CORE_WARNINGS})
 set_target_properties(remnant_core PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 
 add_library(remnant_core_nofp STATIC ${RM_CORE_SOURCES})
 target_include_directories(remnant_core_nofp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(remnant_core_nofp PUBLIC remnant_wire_nofp)
 target_compile_options(remnant_core_nofp PRIVATE ${RM_CORE_WARNINGS})
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   target_compile_options(remnant_core_nofp PRIVATE -mgeneral-regs-only)

@@ -110,18 +110,34 @@ static int32_t norm_to_y(const rm_model_t *m, int32_t yn)
     return rm_sat32(v + m->offset);
 }
 
-int rm_model_init(rm_model_t *m, const rm_table_t *table, int32_t channel_gain, int32_t channel_offset)
+int rm_model_calibration(const rm_table_t *table, int32_t channel_gain, int32_t channel_offset, int32_t *gain,
+                         int32_t *offset)
 {
-    if (m == NULL || table == NULL || table->everett == NULL || channel_gain <= 0) {
+    if (table == NULL || gain == NULL || offset == NULL || channel_gain <= 0) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
     const int64_t g = rm_shr_round64((int64_t)table->gain * channel_gain, RM_GAIN_FRAC_BITS);
     if (g <= 0 || g > INT32_MAX) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
+    *gain = (int32_t)g;
+    *offset = rm_sat32((int64_t)table->offset + channel_offset);
+    return 0;
+}
+
+int rm_model_init(rm_model_t *m, const rm_table_t *table, int32_t channel_gain, int32_t channel_offset)
+{
+    if (m == NULL || table == NULL || table->everett == NULL) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    int32_t gain = 0, offset = 0;
+    const int rc = rm_model_calibration(table, channel_gain, channel_offset, &gain, &offset);
+    if (rc < 0) {
+        return rc;
+    }
     m->table = table;
-    m->gain = (int32_t)g;
-    m->offset = rm_sat32((int64_t)table->offset + channel_offset);
+    m->gain = gain;
+    m->offset = offset;
     m->pts[0] = -table->a_max;
     m->n = 1;
     m->y = -total(table);

@@ -56,7 +56,7 @@ int rm_table_from_blob(const uint8_t *blob, size_t len, rm_table_t *out)
         return -RM_ERR_BLOB_CRC;
     }
     const int32_t a_max = (int32_t)rd32(blob + 16);
-    if (a_max < RM_VOLT_ONE || a_max > RM_A_MAX_WIRE) {
+    if (a_max < RM_VOLT_ONE || a_max > RM_A_MAX_LIMIT) {
         return -RM_ERR_BLOB_A_MAX;
     }
     const int32_t gain = (int32_t)rd32(blob + 20);

@@ -86,7 +86,7 @@ static void test_init_validation(void **st)
     assert_int_equal(rm_core_init(&core, &cfg), -RM_ERR_INVALID_ARGUMENT);
     cfg.slew = 100;
     rm_table_t bad = tab;
-    bad.a_max = RM_A_MAX_WIRE + 1;
+    bad.a_max = RM_A_MAX_LIMIT + 1;
     cfg.table = &bad;
     assert_int_equal(rm_core_init(&core, &cfg), -RM_ERR_INVALID_ARGUMENT);
     cfg.table = &tab;

@@ -84,15 +84,15 @@ static void test_bad(void **st)
     const uint8_t junk[1] = {0x5A};
     with_change(RM_TABLE_HEADER_SIZE + 100, junk, 1, 0, RM_ERR_BLOB_CRC);
     with_change(40, junk, 1, 0, RM_ERR_BLOB_CRC);
-    /* A_max: 0, negative, above 511 V */
+    /* A_max: 0, negative, above RM_A_MAX_LIMIT (2000 V) */
     uint8_t am[4];
     wr32(am, 0);
     with_change(16, am, 4, 1, RM_ERR_BLOB_A_MAX);
     wr32(am, (uint32_t)(int32_t)-RM_VOLTS(400));
     with_change(16, am, 4, 1, RM_ERR_BLOB_A_MAX);
-    wr32(am, (uint32_t)(RM_A_MAX_WIRE + 1));
+    wr32(am, (uint32_t)(RM_A_MAX_LIMIT + 1));
     with_change(16, am, 4, 1, RM_ERR_BLOB_A_MAX);
-    wr32(am, (uint32_t)RM_A_MAX_WIRE); /* the limit itself is fine */
+    wr32(am, (uint32_t)RM_A_MAX_LIMIT); /* the limit itself is fine */
     {
         static _Alignas(8) uint8_t b[RM_TABLE_BLOB_BYTES];
         memcpy(b, blob, sizeof(b));

@@ -39,7 +39,7 @@
  * an amplifier at once (from the reset segment to the measured return to 0 V); free amplifiers
  * go to waiting channels round robin, so no channel starves; segments are handed out round
  * robin too when `cap` is smaller than what is due.
- * Safety: no segment ever leaves +-A_max, and A_max is within the wire range. */
+ * Safety: no segment ever leaves +-A_max, and A_max <= RM_A_MAX_LIMIT. */
 #ifndef REMNANT_CORE_H
 #define REMNANT_CORE_H
 
@@ -82,10 +82,14 @@ typedef enum {
     RM_OP_SELECT_LAW = 5,
     RM_OP_SET_PARAM = 6,
     RM_OP_SET_TARGET_ALL = 7,
-    RM_OP_CLEAR_FAULT = 8
+    RM_OP_CLEAR_FAULT = 8,
+    RM_OP_GET_PARAM = 9 /* answered with a value: the port calls rm_core_get_param (rm_core_command
+                         * rejects it with -RM_ERR_BAD_OPCODE) */
 } rm_opcode_t;
 
-/* SET_PARAM parameter ids. Per channel (applied to the command's channel range): */
+/* SET_PARAM / GET_PARAM parameter ids; ranges, defaults and scopes are the schema's
+ * (protocol/schema.toml, the parameter table in param.c). Per channel (SET: the command's channel
+ * range; GET: one channel): */
 #define RM_PARAM_TOL 1U         /* value Q11.20 */
 #define RM_PARAM_REENGAGE 2U    /* value Q11.20 */
 #define RM_PARAM_NOISE_FLOOR 3U /* value Q11.20 */
@@ -101,6 +105,7 @@ typedef enum {
 #define RM_PARAM_TIMEOUT_US 33U /* > 0 (default 1000000) */
 #define RM_PARAM_N_AMP 34U      /* 1..channels */
 #define RM_PARAM_SETTLE_US 35U  /* >= 0 */
+#define RM_PARAM_A_MAX 36U      /* Q20.11, the node's A_max (its table's): read-only */
 
 /* A NodeCommand, as decoded by the port. channel_count == 0 means all channels (channel_first
  * must still be a valid channel, normally 0); otherwise channel_first .. +channel_count-1 must
@@ -111,7 +116,7 @@ typedef struct rm_command {
     uint16_t channel_first;
     uint16_t channel_count; /* 0 = all */
     uint8_t law;            /* SELECT_LAW */
-    uint8_t param_id;       /* SET_PARAM */
+    uint8_t param_id;       /* SET_PARAM, GET_PARAM */
     int32_t value;          /* SET_PARAM value, SET_TARGET_ALL target (Q11.20) */
 } rm_command_t;
 
@@ -172,6 +177,8 @@ typedef struct rm_channel {
     uint8_t law;        /* selected law (used from the next START) */
     uint8_t seg;        /* next segment index of the iteration (0..4) */
     uint8_t flags;      /* internal */
+    int32_t gain;       /* channel calibration gain, Q16.16 (the model holds it times the table's) */
+    int32_t offset;     /* channel calibration offset, Q11.20 (plus the table's) */
 } rm_channel_t;
 
 typedef struct rm_core {
@@ -185,12 +192,14 @@ typedef struct rm_core {
     rm_channel_t ch[RM_MAX_CHANNELS];
 } rm_core_t;
 
-/* Fill cfg with defaults (table NULL: set it): channels RM_MAX_CHANNELS, n_amp 8, slew 100 V/ms,
- * timeout 1000000 us (1 s: a loaded host answers late; SET_PARAM TIMEOUT_US changes it), settle 0. */
+/* Fill cfg with defaults (table NULL: set it): channels RM_MAX_CHANNELS, the rest the schema's
+ * parameter defaults: n_amp 8, slew 100 V/ms, timeout 1000000 us (1 s: a loaded host answers
+ * late; SET_PARAM TIMEOUT_US changes it), settle 0. */
 void rm_core_config_default(rm_core_config_t *cfg);
 
 /* Initialize the node: every channel IDLE at 0 V, law SAFE_SECANT with default parameters,
- * target 0, model in negative saturation. Validates cfg (table A_max within the wire range). */
+ * target 0, model in negative saturation. Validates cfg: the node parameters within the schema's
+ * ranges, n_amp <= channels, table A_max in [1 V, RM_A_MAX_LIMIT]. */
 int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg);
 
 /* Give one channel its own table (same A_max as the node's) and/or calibration (gain Q16.16 > 0,
@@ -198,8 +207,17 @@ int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg);
 int rm_core_set_channel_model(rm_core_t *core, uint16_t channel, const rm_table_t *table,
                               int32_t gain, int32_t offset);
 
-/* Execute a NodeCommand. Returns 0 or a negated error; on error NOTHING changes. */
+/* Execute a NodeCommand. Returns 0 or a negated error; on error NOTHING changes. SET_PARAM:
+ * -RM_ERR_BAD_PARAM for an unknown or read-only id or a value outside the schema's range or the
+ * node's (a0, a1 <= A_max, n_amp <= channels); every addressed channel is validated before any
+ * is changed. GET_PARAM: -RM_ERR_BAD_OPCODE (use rm_core_get_param). */
 int rm_core_command(rm_core_t *core, const rm_command_t *cmd);
+
+/* GET_PARAM: the raw value (the parameter's wire format) of param_id into *value: of `channel`
+ * for a channel parameter, of the node for a node parameter (channel ignored). 0,
+ * -RM_ERR_BAD_PARAM (unknown id), -RM_ERR_BAD_CHANNEL, -RM_ERR_INVALID_ARGUMENT (NULL).
+ * *value is written only on success. */
+int rm_core_get_param(const rm_core_t *core, uint8_t param_id, uint16_t channel, int32_t *value);
 
 /* Set targets for a list of channels (SetTargets). All entries are validated first; on error
  * nothing changes. Effect per channel (only when the target changes): stored; HOLD (unless

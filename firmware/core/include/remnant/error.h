@@ -25,7 +25,7 @@ enum {
     RM_ERR_BLOB_LENGTH = 8,    /* blob shorter/longer than header + payload, or bad payload length */
     RM_ERR_BLOB_CRC = 9,       /* CRC-32 mismatch */
     RM_ERR_BLOB_MONOTONE = 10, /* Everett table not monotone (a negative cell mass) or E(t,t) != 0 */
-    RM_ERR_BLOB_A_MAX = 11,    /* A_max outside (0, RM_A_MAX_WIRE] */
+    RM_ERR_BLOB_A_MAX = 11,    /* A_max outside [1 V, RM_A_MAX_LIMIT] */
     RM_ERR_BLOB_FORMAT = 12,   /* Q formats / layout in the header differ from the firmware's */
     RM_ERR_BLOB_ALIGNMENT = 13, /* payload not 4-byte aligned (zero-copy view impossible) */
     /* core */

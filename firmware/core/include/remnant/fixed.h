@@ -4,7 +4,8 @@
  *
  * | quantity                          | format | LSB            | notes                           |
  * |-----------------------------------|--------|----------------|---------------------------------|
- * | voltage, amplitude A              | Q20.11 | 1/2048 V       | wire format; |A| <= A_max <= 511 V|
+ * | voltage, amplitude A              | Q20.11 | 1/2048 V       | |A| <= A_max <= 2000 V          |
+ * | drive voltage on the wire         | Q0.19  | A_max / 2^19   | fraction of A_max, |f| <= 2^19  |
  * | remnant y, target y_d, error e    | Q11.20 | 2^-20          | wire format; [-2, 2)            |
  * | Everett value E, model output     | Q1.30  | 2^-30          | normalized: table total mass 1.0|
  * | slope d rho / dA                  | Q8.24  | 2^-24 per volt | output units per volt           |
@@ -39,8 +40,14 @@ extern "C" {
 #define RM_EV_ONE ((int32_t)1 << RM_EV_FRAC_BITS)     /* 1.0 (normalized total mass) */
 #define RM_GAIN_ONE ((int32_t)1 << RM_GAIN_FRAC_BITS) /* gain 1.0 */
 
-/* Wire ranges. Voltages: 21-bit signed on the wire; the configured A_max is at most 511 V. */
-#define RM_A_MAX_WIRE ((int32_t)511 * RM_VOLT_ONE)
+/* A_max: at most RM_A_MAX_LIMIT_V (the schema's a_max_limit_v, asserted in wire_check.c); the
+ * wire carries drive voltages as fractions of it (rm_afrac_from_volt). */
+#define RM_A_MAX_LIMIT_V 2000
+#define RM_A_MAX_LIMIT ((int32_t)RM_A_MAX_LIMIT_V * RM_VOLT_ONE)
+#define RM_AFRAC_FRAC_BITS 19                            /* drive voltage / A_max, Q0.19 */
+#define RM_AFRAC_ONE ((int32_t)1 << RM_AFRAC_FRAC_BITS)  /* +A_max */
+/* Protocol version 1 (21-bit Q20.11 volts on the wire, A_max <= 511 V); until the CAN glue sends
+ * fractions. */
 #define RM_VOLT_WIRE_MIN (-((int32_t)1 << 20))
 #define RM_VOLT_WIRE_MAX (((int32_t)1 << 20) - 1)
 /* Remnants: 22-bit signed on the wire, [-2, 2); raw -2^21 means "sensor lost". */
@@ -116,6 +123,33 @@ static inline int rm_div_round(int64_t num, int64_t den, int64_t min_abs_den, in
     }
     *out = (int32_t)r;
     return 0;
+}
+
+/* Drive voltage v (Q20.11) as a fraction of A_max (Q0.19): round(v * 2^19 / a_max), half away
+ * from zero, saturated to +-2^19 (so |v| > A_max never leaves the range); exact at 0 and
+ * +-A_max. a_max_q11 <= 0: 0. */
+static inline int32_t rm_afrac_from_volt(int32_t v_q11, int32_t a_max_q11)
+{
+    if (a_max_q11 <= 0) {
+        return 0;
+    }
+    const int64_t num = rm_abs64((int64_t)v_q11) << RM_AFRAC_FRAC_BITS; /* < 2^51 */
+    int64_t q = (num + a_max_q11 / 2) / a_max_q11;
+    if (q > RM_AFRAC_ONE) {
+        q = RM_AFRAC_ONE;
+    }
+    return (int32_t)(v_q11 < 0 ? -q : q);
+}
+
+/* A fraction f of A_max (Q0.19, saturated to +-2^19) as a voltage (Q20.11): round(f * a_max /
+ * 2^19), half away from zero, so |result| <= A_max; exact at 0 and +-2^19. */
+static inline int32_t rm_volt_from_afrac(int32_t f, int32_t a_max_q11)
+{
+    if (a_max_q11 <= 0) {
+        return 0;
+    }
+    const int32_t fc = rm_clamp32(f, -RM_AFRAC_ONE, RM_AFRAC_ONE);
+    return (int32_t)rm_shr_round64((int64_t)fc * a_max_q11, RM_AFRAC_FRAC_BITS);
 }
 
 /* Format conversions (rounded half away from zero, saturated). */

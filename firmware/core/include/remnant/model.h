@@ -61,6 +61,14 @@ typedef struct rm_model {
  * negative saturation (as after a ramp to -A_max). */
 int rm_model_init(rm_model_t *m, const rm_table_t *table, int32_t channel_gain, int32_t channel_offset);
 
+/* The model's calibration from the table's and the channel's: gain = table gain * channel gain
+ * (Q16.16, rounded half away from zero), offset = table offset + channel offset (saturated).
+ * The one place the gains are combined (rm_model_init, the core's SET_PARAM gain / offset).
+ * -RM_ERR_INVALID_ARGUMENT for a NULL argument, channel_gain <= 0 or a combined gain outside
+ * 1..INT32_MAX; *gain, *offset are written only on success. */
+int rm_model_calibration(const rm_table_t *table, int32_t channel_gain, int32_t channel_offset, int32_t *gain,
+                         int32_t *offset);
+
 /* Apply a monotone ramp from the current input to u (Q20.11, |u| <= A_max; the operator is
  * rate independent, so only the endpoint matters). -RM_ERR_INVALID_ARGUMENT if out of range. */
 int rm_model_apply(rm_model_t *m, int32_t u);

@@ -20,7 +20,7 @@
  *    13  1   gain fractional bits (16)
  *    14  1   layout (0 = packed lower triangle, row i holds F[i][0..i], row-major)
  *    15  1   reserved (0)
- *    16  4   A_max, int32 Q20.11, in (0, RM_A_MAX_WIRE]
+ *    16  4   A_max, int32 Q20.11, in [1 V, RM_A_MAX_LIMIT] (2000 V)
  *    20  4   gain, int32 Q16.16 (> 0)
  *    24  4   offset, int32 Q11.20
  *    28  4   payload length in bytes = 4 * n (n + 1) / 2

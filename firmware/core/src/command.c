@@ -1,0 +1,108 @@
+/* remnant core: NodeCommand dispatch (rm_core_command). SET_PARAM is param.c's; the per-channel
+ * effects are channel.c's. */
+#include "core_internal.h"
+
+int rm_cmd_range(const rm_core_t *c, const rm_command_t *cmd, uint16_t *first, uint16_t *end)
+{
+    if (cmd->channel_first >= c->cfg.channels) {
+        return -RM_ERR_BAD_CHANNEL;
+    }
+    if (cmd->channel_count == 0U) {
+        *first = 0;
+        *end = c->cfg.channels;
+        return 0;
+    }
+    if ((uint32_t)cmd->channel_first + cmd->channel_count > c->cfg.channels) {
+        return -RM_ERR_BAD_CHANNEL;
+    }
+    *first = cmd->channel_first;
+    *end = (uint16_t)(cmd->channel_first + cmd->channel_count);
+    return 0;
+}
+
+int rm_core_command(rm_core_t *core, const rm_command_t *cmd)
+{
+    if (core == NULL || cmd == NULL) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    if (cmd->opcode == RM_OP_SET_PARAM) {
+        return rm_param_set(core, cmd); /* node parameters ignore the range */
+    }
+    uint16_t first = 0, end = 0;
+    switch (cmd->opcode) {
+    case RM_OP_START:
+    case RM_OP_STOP:
+    case RM_OP_ABORT:
+    case RM_OP_QUERY:
+    case RM_OP_SELECT_LAW:
+    case RM_OP_SET_TARGET_ALL:
+    case RM_OP_CLEAR_FAULT: break;
+    default: return -RM_ERR_BAD_OPCODE; /* GET_PARAM too: it has a value to answer, rm_core_get_param */
+    }
+    const int rc = rm_cmd_range(core, cmd, &first, &end);
+    if (rc < 0) {
+        return rc;
+    }
+    switch (cmd->opcode) {
+    case RM_OP_START:
+        for (uint16_t i = first; i < end; i++) {
+            const uint8_t st = core->ch[i].state;
+            if (st == RM_STATE_IDLE || st == RM_STATE_HOLD) {
+                if (rm_ch_begin(core, i) < 0) { /* cannot: targets and parameters are validated on entry */
+                    rm_ch_fault(core, i);
+                }
+            }
+        }
+        return 0;
+    case RM_OP_STOP:
+        for (uint16_t i = first; i < end; i++) {
+            rm_channel_t *ch = &core->ch[i];
+            if (ch->state == RM_STATE_RESET && (ch->flags & RM_FL_AMP) == 0U) {
+                rm_ch_set_state(core, i, RM_STATE_HOLD, RM_STOP_STOPPED);
+            } else if (rm_is_active(ch->state)) {
+                ch->flags |= RM_FL_STOP_REQ;
+            }
+        }
+        return 0;
+    case RM_OP_ABORT:
+        for (uint16_t i = first; i < end; i++) {
+            rm_channel_t *ch = &core->ch[i];
+            if (rm_is_active(ch->state)) {
+                rm_ch_set_state(core, i, RM_STATE_IDLE, RM_STOP_STOPPED);
+            }
+            ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART);
+            if (ch->v_now != 0) {
+                ch->flags |= RM_FL_RAMP0;
+            }
+        }
+        return 0;
+    case RM_OP_QUERY:
+        for (uint16_t i = first; i < end; i++) {
+            rm_status_mark(core, i);
+        }
+        return 0;
+    case RM_OP_SELECT_LAW:
+        if (cmd->law >= RM_LAW_COUNT) {
+            return -RM_ERR_BAD_LAW;
+        }
+        for (uint16_t i = first; i < end; i++) {
+            core->ch[i].law = cmd->law; /* reported with the next status (or QUERY) */
+        }
+        return 0;
+    case RM_OP_SET_TARGET_ALL:
+        if (!rm_target_ok(cmd->value)) {
+            return -RM_ERR_INVALID_ARGUMENT;
+        }
+        for (uint16_t i = first; i < end; i++) {
+            rm_ch_apply_target(core, i, cmd->value);
+        }
+        return 0;
+    default: /* RM_OP_CLEAR_FAULT */
+        for (uint16_t i = first; i < end; i++) {
+            if (core->ch[i].state == RM_STATE_FAULT) {
+                rm_ch_set_state(core, i, RM_STATE_IDLE, RM_STOP_NONE);
+            }
+        }
+        return 0;
+    }
+}

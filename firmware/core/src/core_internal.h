@@ -1,0 +1,68 @@
+/* remnant core: what the core's source files share (not part of the API; see core.h).
+ *
+ * core.c      node setup: config defaults, init, per-channel model
+ * command.c   NodeCommand dispatch (channel range, START .. CLEAR_FAULT)
+ * param.c     the parameter table: SET_PARAM / GET_PARAM, config validation
+ * channel.c   the per-channel state machine: begin, targets, measurements, updates, faults
+ * scheduler.c rm_core_tick: urgent ramps, due segments, amplifier grants; next due time
+ * status.c    status marks (dirty bitmap), pop, channel status, summary */
+#ifndef REMNANT_CORE_INTERNAL_H
+#define REMNANT_CORE_INTERNAL_H
+
+#include "remnant/core.h"
+
+/* rm_channel_t.flags */
+#define RM_FL_AMP 0x01U      /* holds an amplifier */
+#define RM_FL_STOP_REQ 0x02U /* STOP: hold after the pulse in progress */
+#define RM_FL_RAMP0 0x04U    /* a ramp to 0 V must be emitted now (abort / fault) */
+#define RM_FL_RESTART 0x08U  /* target changed while active: restart the law at UPDATE */
+
+#define RM_SEG_DONE 4U /* all four segments of an iteration emitted (reset, 0, A, 0) */
+
+/* Unsigned time difference: wraps after 2^31 us. */
+static inline int rm_time_reached(uint32_t now, uint32_t t) { return (int32_t)(now - t) >= 0; }
+
+static inline int rm_is_stop_state(uint8_t st)
+{
+    return st == RM_STATE_IDLE || st == RM_STATE_HOLD || st == RM_STATE_FAULT;
+}
+
+static inline int rm_is_active(uint8_t st)
+{
+    return st == RM_STATE_RESET || st == RM_STATE_PULSE || st == RM_STATE_AWAIT_MEASUREMENT || st == RM_STATE_UPDATE;
+}
+
+/* A target the wire can carry (RM_SENSOR_LOST excluded). */
+static inline int rm_target_ok(int32_t t) { return t > RM_Y_WIRE_MIN && t <= RM_Y_WIRE_MAX; }
+
+/* status.c: mark channel i for the next rm_core_pop_status. */
+void rm_status_mark(rm_core_t *c, uint16_t i);
+
+/* channel.c */
+/* Set state and stop reason; entering a stop state (or a new stop reason there) marks it. */
+void rm_ch_set_state(rm_core_t *c, uint16_t i, uint8_t state, uint8_t stop);
+/* (Re)start the law with the channel's target: RESET, waiting for an amplifier. */
+int rm_ch_begin(rm_core_t *c, uint16_t i);
+/* Apply a validated target (rm_core_set_targets semantics). */
+void rm_ch_apply_target(rm_core_t *c, uint16_t i, int32_t target);
+/* FAULT, with a ramp to 0 V if the channel is not at 0 V. */
+void rm_ch_fault(rm_core_t *c, uint16_t i);
+/* The UPDATE state: run the law on the measurement (or stop / restart as requested). */
+void rm_ch_run_update(rm_core_t *c, uint16_t i);
+/* Emit the next segment of the iteration (reset, 0, A, 0 + measure) to *out at now. */
+void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *out);
+
+/* scheduler.c: emit one segment of channel i to v (clamped to +-A_max) at now. */
+void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t measure, rm_segment_t *out);
+
+/* command.c: the command's channel range [*first, *end) (count 0 = all), or -RM_ERR_BAD_CHANNEL. */
+int rm_cmd_range(const rm_core_t *c, const rm_command_t *cmd, uint16_t *first, uint16_t *end);
+
+/* param.c */
+/* SET_PARAM: validates every addressed channel first (node parameters ignore the range), then
+ * applies; on error nothing changes. */
+int rm_param_set(rm_core_t *c, const rm_command_t *cmd);
+/* Check a configuration's node parameters against the table's ranges (cross-checks too). */
+int rm_param_check_config(const rm_core_config_t *cfg);
+
+#endif

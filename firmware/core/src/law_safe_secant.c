@@ -1,0 +1,81 @@
+/* remnant core: SAFE_SECANT law (the default; law.h): A_1 = rho_model^-1(y_d); a bracket
+ * [lo, hi] of measured points on the reachable side; the secant step if it lands strictly inside
+ * the bracket, else the fallback (model slope, or bisection); one switch of the reset sign when
+ * the bracket collapses, then UNREACHABLE. */
+#include "law_internal.h"
+
+static int first(const rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t *a)
+{
+    (void)p;
+    return rm_model_rho_inv(m, s->target, s->reset_sign, a);
+}
+
+/* A measurement within the noise floor of the target does not move the bracket. */
+static void observe(rm_law_state_t *s, const rm_law_params_t *p)
+{
+    const int32_t e = s->e;
+    if (rm_abs32_sat(e) <= p->noise_floor) {
+        return;
+    }
+    if (e < 0 && s->a >= s->lo) {
+        s->lo = s->a;
+        s->flags |= RM_LAW_FL_HAVE_LO;
+    } else if (e > 0 && s->a <= s->hi) {
+        s->hi = s->a;
+        s->flags |= RM_LAW_FL_HAVE_HI;
+    }
+}
+
+static uint8_t step(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int64_t *cand)
+{
+    const int32_t a_max = m->table->a_max;
+    const int32_t e = s->e;
+    const int32_t lo_ok = s->lo + ((s->flags & RM_LAW_FL_HAVE_LO) ? 1 : 0);
+    const int32_t hi_ok = s->hi - ((s->flags & RM_LAW_FL_HAVE_HI) ? 1 : 0);
+    if (lo_ok > hi_ok) {
+        /* Collapsed: no amplitude on this side meets the target within tol (between two levels
+         * of a staircase plant, beyond the range, or on the wrong side because the model's
+         * post-reset remnant misjudged it). The levels of the other reset sign differ, so try
+         * that side once before reporting UNREACHABLE. */
+        if ((s->flags & RM_LAW_FL_FLIPPED) != 0U) {
+            return RM_STOP_UNREACHABLE;
+        }
+        s->reset_sign = (int8_t)-s->reset_sign;
+        s->lo = rm_law_side_lo(s, a_max);
+        s->hi = rm_law_side_hi(s, a_max);
+        s->flags = RM_LAW_FL_FLIPPED; /* (best_* survive the switch) */
+        int32_t a = 0;
+        if (rm_model_rho_inv(m, s->target, s->reset_sign, &a) < 0) {
+            return RM_STOP_FAULT;
+        }
+        *cand = a;
+        return RM_LAW_STEP_FRESH;
+    }
+    int ok = 0;
+    if ((s->flags & RM_LAW_FL_PREV) != 0U && s->a != s->a_prev) {
+        const int64_t dy = (int64_t)s->y - s->y_prev;
+        const int64_t da = (int64_t)s->a - s->a_prev;
+        if (rm_abs64(dy) > p->noise_floor && ((dy > 0) == (da > 0))) {
+            int32_t st = 0;
+            if (rm_div_round(da * e, dy, 1, &st) == 0) {
+                *cand = (int64_t)s->a - st;
+                ok = *cand >= lo_ok && *cand <= hi_ok;
+            }
+        }
+    }
+    if (!ok && p->fallback == RM_FALLBACK_SLOPE && rm_law_slope_step(s, m, cand) == 0) {
+        ok = *cand >= lo_ok && *cand <= hi_ok;
+    }
+    if (!ok) {
+        *cand = ((int64_t)lo_ok + hi_ok) / 2;
+    }
+    if (*cand == s->a) { /* a measured point again: move 1 LSB against the error */
+        *cand += e > 0 ? -1 : 1;
+        if (*cand < lo_ok || *cand > hi_ok) {
+            *cand = ((int64_t)lo_ok + hi_ok) / 2;
+        }
+    }
+    return RM_STOP_NONE;
+}
+
+const rm_law_ops_t rm_law_safe_secant_ops = {first, observe, step, 0U};
