@@ -10,6 +10,7 @@ import pytest
 
 import helpers as h
 from remnant import shapes
+from remnant.wire import PARAMS, StopReason
 
 pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
                                 reason=f"{h.node_binary()} not built (scripts/setup)")
@@ -29,8 +30,9 @@ def procs():
 
 
 def converged_all(rows, p):
-    conv = p.value_of("ChannelStatus", "Ch0_StopReason", "CONVERGED")
-    return all(r["stop_reason"] == conv for r in rows) and all(abs(r["error"]) <= 1e-3 + 2 ** -20 for r in rows)
+    tol = PARAMS["tol"].default  # the node's default tolerance
+    return all(r["stop_reason"] == StopReason.CONVERGED for r in rows) and \
+        all(abs(r["error"]) <= tol for r in rows)
 
 
 def test_one_channel_converges(vcan, tmp_path, table, procs):

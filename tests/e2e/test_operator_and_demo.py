@@ -12,6 +12,7 @@ import pytest
 
 import helpers as h
 from test_log import RawReader, stop_capture
+from remnant.wire import BASE_MASK, PARAMS, Law, Message, StopReason
 
 pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
                                 reason=f"{h.node_binary()} not built (scripts/setup)")
@@ -24,8 +25,21 @@ def cli(*args, timeout=60):
 def test_operator_commands_drive_a_node(vcan, tmp_path):
     with h.start_plant(vcan, tmp_path / "plant.log", nodes=(3,), channels=64), \
             h.start_node(vcan, tmp_path / "node.log", node=3, channels=64):
-        r = cli("set", "--bus", vcan, "--node", "3", "--param", "33", "--value", "1000000")
+        r = cli("set", "--bus", vcan, "--node", "3", "--param", "timeout_us", "1.5s",
+                "--channel", "5", "--param", "tol", "2e-3")
         assert r.returncode == 0, r.stderr
+        r = cli("get", "--bus", vcan, "--node", "3", "--param", "timeout_us", "--param", "tol",
+                "--param", "a_max", "--channel", "5", "--json")
+        assert r.returncode == 0, r.stderr
+        got = {row["name"]: row for row in map(json.loads, r.stdout.splitlines())}
+        assert got["timeout_us"]["raw"] == 1_500_000 and got["tol"]["raw"] == PARAMS["tol"].to_raw(2e-3)
+        assert got["a_max"]["value"] == 400.0  # the built-in table's
+        r = cli("get", "--bus", vcan, "--node", "3", "--all")
+        assert r.returncode == 0 and len(r.stdout.splitlines()) == len(PARAMS), r.stderr
+        r = cli("set", "--bus", vcan, "--node", "3", "--param", "tol", "2e-3")  # every channel
+        assert r.returncode == 0, r.stderr
+        r = cli("set", "--bus", vcan, "--node", "3", "--param", "a_max", "300")
+        assert r.returncode == 2 and "read-only" in r.stderr
         r = cli("set", "--bus", vcan, "--node", "3", "--all", "--law", "newton")
         assert r.returncode == 0, r.stderr
         r = cli("shape", "--bus", vcan, "--node", "3", "--zernike", "1,1", "--amplitude", "0.1",
@@ -41,12 +55,17 @@ def test_operator_commands_drive_a_node(vcan, tmp_path):
             r = cli("status", "--bus", vcan, "--node", "3", "--json")
             assert r.returncode == 0, r.stderr
             rows = [json.loads(line) for line in r.stdout.splitlines()]
-            if all(row["stop_reason"] == 1 for row in rows) or time.monotonic() > deadline:
+            if all(row["stop_reason"] == StopReason.CONVERGED for row in rows) \
+                    or time.monotonic() > deadline:
                 break
             time.sleep(0.5)
-        assert len(rows) == 64 and all(row["stop_reason"] == 1 for row in rows), rows
-        assert all(row["law"] == 1 for row in rows)
-        assert abs(rows[5]["error"]) <= 1e-3 + 2 ** -20
+        assert len(rows) == 64 and all(row["stop_reason"] == StopReason.CONVERGED for row in rows), rows
+        assert all(row["law"] == Law.NEWTON for row in rows)
+        assert abs(rows[5]["error"]) <= PARAMS["tol"].to_physical(PARAMS["tol"].to_raw(2e-3))
+        assert all(abs(row["amplitude"]) <= 400.0 for row in rows)
+        # volts = the wire's fraction x the node's A_max
+        assert all(row["amplitude"] == pytest.approx(row["amplitude_frac"] * 400.0) for row in rows)
+        assert any(row["amplitude"] != 0.0 for row in rows)
         r = cli("status", "--bus", vcan, "--node", "3", "--channels", "0-3")
         assert r.returncode == 0 and "CONVERGED" in r.stdout and "4 HOLD" in r.stdout
         assert cli("stop", "--bus", vcan, "--node", "3").returncode == 0
@@ -79,8 +98,8 @@ def test_log_of_a_node_run_holds_every_frame(vcan, tmp_path):
               for m in can.BLFReader(str(tmp_path / "run.blf"))]
     assert len(logged) > 50
     assert logged == reader.frames
-    ids = {i & 0x7F0 for i, *_ in logged}
-    assert {0x020, 0x030, 0x040, 0x100, 0x110, 0x200, 0x700} <= ids
+    ids = {i & BASE_MASK for i, *_ in logged}
+    assert set(Message) - {Message.NODE_ERROR} <= ids
 
 
 def test_demo_run(vcan, tmp_path):
@@ -93,6 +112,8 @@ def test_demo_run(vcan, tmp_path):
         assert (out / name).stat().st_size > 1000 or name == "summary.json"
     s = json.loads((out / "summary.json").read_text())
     assert s["converged"] == 256 and s["exit_codes"] == {"remnant-node": 0, "plant": 0}
+    assert s["iterations_counted"].startswith("pulses applied and measured up to the first |e| <= tol")
+    assert "iterations:" in r.stdout
     # nothing left running
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert "remnant-node --bus" not in ps and "remnant plant" not in ps

@@ -10,6 +10,7 @@ import pytest
 
 import helpers as h
 from remnant.can.bitlen import frame_seconds
+from remnant.wire import REMNANT_SCALE
 
 
 @pytest.fixture
@@ -37,8 +38,10 @@ def test_remnants_match_the_sim(vcan, plant_factory, tmp_path):
         y, _ = em.iteration({0: A})
     finally:
         em.close()
-    want = np.array([ref.remnant(c, float(A[c])) for c in range(64)])
-    assert np.allclose(y[0], want, atol=2 ** -19)
+    # the amplitude the wire carries: a fraction of A_max, raw x 2^-19
+    applied = np.round(A * em.raw_per_volt) / em.raw_per_volt
+    want = np.array([ref.remnant(c, float(applied[c])) for c in range(64)])
+    assert np.allclose(y[0], want, atol=REMNANT_SCALE)
 
 
 def test_four_nodes_paced_iteration_not_faster_than_the_bus(vcan, plant_factory, tmp_path):

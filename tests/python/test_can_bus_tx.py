@@ -5,7 +5,11 @@ import errno
 import numpy as np
 import pytest
 
-from remnant.can.bus import CANFD_FRAME, RawSender, kernel_filters, pack_fd
+from remnant.can.bus import CAN_SFF_MASK, CANFD_FRAME, RawSender, kernel_filters, pack_fd
+from remnant.wire import BASE_MASK, Message
+
+MEAS = int(Message.MEASUREMENTS)
+DRIVE = int(Message.DRIVE_SEGMENTS)
 
 
 class FlakySocket:
@@ -32,7 +36,7 @@ class Bus:
 def test_enobufs_is_retried_and_counted():
     s = FlakySocket(3)
     tx = RawSender(Bus(s))
-    tx.send(0x110, bytes(64))
+    tx.send(MEAS, bytes(64))
     assert len(s.sent) == 1 and tx.stats.enobufs == 3 and tx.stats.frames == 1
 
 
@@ -40,7 +44,7 @@ def test_enobufs_gives_up_after_max_wait():
     s = FlakySocket(10 ** 9)
     tx = RawSender(Bus(s), max_wait=0.05)
     with pytest.raises(OSError, match="TX queue full"):
-        tx.send(0x110, bytes(64))
+        tx.send(MEAS, bytes(64))
     assert tx.stats.enobufs > 1
 
 
@@ -50,21 +54,21 @@ def test_other_errors_are_not_retried():
             raise OSError(errno.ENETDOWN, "Network is down")
 
     with pytest.raises(OSError, match="Network is down"):
-        RawSender(Bus(Broken(0))).send(0x110, bytes(64))
+        RawSender(Bus(Broken(0))).send(MEAS, bytes(64))
 
 
 def test_pack_fd_record():
-    rec = pack_fd(0x113, bytes(range(64)))
+    rec = pack_fd(MEAS + 3, bytes(range(64)))
     can_id, length, flags, _, _, data = CANFD_FRAME.unpack(rec)
-    assert (can_id, length, flags, data) == (0x113, 64, 1, bytes(range(64)))
+    assert (can_id, length, flags, data) == (MEAS + 3, 64, 1, bytes(range(64)))
     assert len(rec) == 72
 
 
 def test_kernel_filters():
-    assert kernel_filters([0x100], nodes=[0, 2]) == [
-        {"can_id": 0x100, "can_mask": 0x7FF, "extended": False},
-        {"can_id": 0x102, "can_mask": 0x7FF, "extended": False}]
-    assert kernel_filters([0x100]) == [{"can_id": 0x100, "can_mask": 0x7F0, "extended": False}]
+    assert kernel_filters([DRIVE], nodes=[0, 2]) == [
+        {"can_id": DRIVE, "can_mask": CAN_SFF_MASK, "extended": False},
+        {"can_id": DRIVE + 2, "can_mask": CAN_SFF_MASK, "extended": False}]
+    assert kernel_filters([DRIVE]) == [{"can_id": DRIVE, "can_mask": BASE_MASK, "extended": False}]
 
 
 def test_plant_from_weight_files(tmp_path):

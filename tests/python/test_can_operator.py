@@ -221,17 +221,17 @@ def param_commands(r):
 
 
 @pytest.mark.parametrize("name,text,raw", [
-    ("tol", "1e-3", 1049),  # round(1e-3 * 2^20)
+    ("tol", "1e-3", 1049),  # round(1e-3 * 2^20), as the schema's default
     ("tol", "1e-3FS", 1049),
-    ("a0", "500mV", 1024),
-    ("a0", "50 V", 50 * 2048),
-    ("a0", "0.05kV", 50 * 2048),
+    ("a0", "500mV", round(0.5 / VOLT_SCALE)),
+    ("a0", "50 V", round(50 / VOLT_SCALE)),
+    ("a0", "0.05kV", round(50 / VOLT_SCALE)),
     ("timeout_us", "2ms", 2000),
     ("timeout_us", "1.5 s", 1_500_000),
     ("max_iter", "30", 30),
     ("fallback", "bisect", 1),
-    ("lambda", "12.5", 12.5 * 65536),
-    ("offset", "-0.25", -(1 << 18)),
+    ("lambda", "12.5", round(12.5 / wire.LAMBDA_SCALE)),
+    ("offset", "-0.25", round(-0.25 / REMNANT_SCALE)),
 ])
 def test_set_param_by_name_in_physical_units(node, capsys, name, text, raw):
     r, chan = node

@@ -160,14 +160,14 @@ def test_fractions_applied_in_volts_of_the_plant_a_max(a_max, nframes):
         assert applied[k] == [f * a_max for f in fractions]
     # the raw wire value is the fraction x 2^19: the same as cantools' physical value x A_max
     raw = P.decode(msgs[0], scaling=False).signals["Seg1_Voltage"]
-    assert raw == -(1 << 18) and raw * AFRAC_SCALE * a_max == -0.5 * a_max
+    assert raw == round(-0.5 / AFRAC_SCALE) and raw * AFRAC_SCALE * a_max == -0.5 * a_max
 
 
 @pytest.mark.parametrize("nframes", [1, 8])
 def test_voltages_beyond_a_max_are_clipped_and_counted(nframes):
     rec, srv = server(16)
     lay = P.fast("DriveSegments")
-    over = (1 << 19) + 1000  # fits the 21-bit field, beyond the +-2^19 of A_max
+    over = round(1 / AFRAC_SCALE) + 1000  # fits the 21-bit field, beyond +-1 (A_max)
     recs = [pack_fd(P.frame_id("DriveSegments", 0),
                     lay.pack({"Count": 2, "Seq": k, "Slew": 100}, [(k, 0, over), (k, 1, -over)]))
             for k in range(nframes)]

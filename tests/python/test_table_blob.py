@@ -30,7 +30,7 @@ def test_round_trip_and_header():
     assert len(blob) == tb.HEADER_SIZE + tb.payload_bytes() == 8384
     assert blob[:4] == b"RMEV"
     t = tb.read_blob(blob)
-    assert (t.levels, t.a_max, t.a_max_q, t.offset) == (64, 400.0, 400 * 2048, 0.0)
+    assert (t.levels, t.a_max, t.a_max_q, t.offset) == (64, 400.0, round(400 / wire.VOLT_SCALE), 0.0)
     assert t.gain == pytest.approx(1.0)
     assert t.F[-1, 0] == 1 << 30  # exactly normalized
     assert np.all(np.diag(t.F) == 0)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 
 from remnant.cli import CliError
 from remnant.wire import A_MAX_LIMIT_V, FIELDS, MAX_NODES
