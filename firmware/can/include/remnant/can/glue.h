@@ -11,7 +11,7 @@
  * The port contract (what a port provides, may call, from which context, how often) is
  * firmware/port/include/remnant/port.h.
  *
- * Receive (frames addressed to this node: id & 0x00F == node; others are ignored):
+ * Receive (frames addressed to this node: id & RM_WIRE_NODE_MASK == node; others are ignored):
  *   NodeCommand   -> rm_core_command() (GET_PARAM: rm_core_get_param(), Detail = the raw
  *                    value) -> one CommandAck
  *   SetTargets    -> rm_core_set_targets() -> one CommandAck (opcode 64)
