@@ -20,11 +20,12 @@ class Responder(threading.Thread):
     """Answers like a node: CommandAck for every NodeCommand/SetTargets, ChannelStatus for QUERY,
     SET_PARAM / GET_PARAM on raw values, a Heartbeat every 50 ms. Records what it received."""
 
-    def __init__(self, channel, node=0, channels=256, mute=False, a_max=A_MAX):
+    def __init__(self, channel, node=0, channels=256, mute=False, a_max=A_MAX, get_param=True):
         super().__init__(daemon=True)
         self.p = Protocol()
         self.bus = can.Bus(interface="virtual", channel=channel)
         self.node, self.channels, self.mute, self.a_max = node, channels, mute, a_max
+        self.get_param = get_param  # False: a node that rejects GET_PARAM (BAD_OPCODE)
         self.targets = {}
         self.commands = []
         self.params = {}  # (param id, channel or None) -> raw
@@ -60,6 +61,9 @@ class Responder(threading.Thread):
                 n = s["ChannelCount"] or self.channels - s["ChannelFirst"]
                 if op in (Opcode.START, Opcode.GET_PARAM) and s["ChannelFirst"] >= self.channels:
                     self.ack(s["Seq"], op, Error.BAD_CHANNEL, s["ChannelFirst"])
+                    continue
+                if op == Opcode.GET_PARAM and not self.get_param:
+                    self.ack(s["Seq"], op, Error.BAD_OPCODE, op)
                     continue
                 if op in (Opcode.SET_PARAM, Opcode.GET_PARAM):
                     self.param(s, n)
@@ -178,6 +182,22 @@ def test_status_table_in_volts_of_the_node_a_max(capsys):
     out = capsys.readouterr().out
     assert "A_max 1200 V" in out
     assert f"{100_000 * AFRAC_SCALE * 1200.0:.2f}" in out  # 228.88 V
+
+
+def test_status_volts_from_the_heartbeat_when_get_param_is_refused(capsys):
+    import json
+
+    chan = f"t{uuid.uuid4().hex[:8]}"
+    r = Responder(chan, a_max=600.0, get_param=False)
+    r.start()
+    try:
+        assert cli(chan, "status", "--channel", "9", "--json") == 0
+    finally:
+        r.stop_evt.set()
+        r.join(2)
+    row = json.loads(capsys.readouterr().out.strip())
+    assert row["amplitude"] == pytest.approx(9000 * AFRAC_SCALE * 600.0)
+    assert any(c["Opcode"] == Opcode.GET_PARAM for c in r.commands)
 
 
 def test_shape_zernike_sets_every_channel(node):

@@ -195,3 +195,12 @@ def test_heartbeat_a_max_mismatch_warns_once_per_node():
     assert srv.check_heartbeat(5, heartbeat(5, 200.0)) is None  # a node the plant does not serve
     lines = out.getvalue().splitlines()
     assert len(lines) == 2 and all(ln.startswith("plant: warning: node") for ln in lines)
+
+
+@pytest.mark.parametrize("a_max", ["0.5", "2000.5", "nan"])
+def test_plant_a_max_outside_the_schema_limit_is_a_clear_error(a_max, capsys):
+    from remnant.cli import main
+    from remnant.wire import A_MAX_LIMIT_V
+
+    assert main(["plant", "--a-max", a_max, "--bus", "nosuchcan9"]) == 2
+    assert f"outside [1, {A_MAX_LIMIT_V}] V" in capsys.readouterr().err
