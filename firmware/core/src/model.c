@@ -13,7 +13,8 @@ static int32_t pos_of(const rm_table_t *t, int32_t v)
     if (v >= t->a_max) {
         return LAST_POS;
     }
-    const int64_t p = ((int64_t)(v + t->a_max) * t->pos_mul + ((int64_t)1 << 15)) >> 16;
+    /* (v + A_max) < 2^24 (4000 V), pos_mul * 2 A_max = (n - 1) 2^40: the product < 2^50 */
+    const int64_t p = ((int64_t)(v + t->a_max) * t->pos_mul + ((int64_t)1 << 23)) >> 24;
     return p > LAST_POS ? LAST_POS : (int32_t)p;
 }
 
@@ -310,7 +311,7 @@ int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope
     } else {
         d = 2 * (everett_dpos(t, pz, pa, 1) - everett_dpos(t, LAST_POS, pa, 1));
     }
-    const int64_t s = rm_shr_round64(d * t->pos_mul, 27);                        /* Q8.24 per volt */
+    const int64_t s = rm_shr_round64(d * rm_shr_round64(t->pos_mul, 8), 27);   /* Q8.24 per volt */
     *slope = rm_sat32(rm_shr_round64(s * m->gain, RM_GAIN_FRAC_BITS));
     return 0;
 }

@@ -74,7 +74,7 @@ int rm_table_from_blob(const uint8_t *blob, size_t len, rm_table_t *out)
     t.gain = gain;
     t.offset = offset;
     t.levels = RM_MODEL_LEVELS;
-    t.pos_mul = (int32_t)((((int64_t)(RM_MODEL_LEVELS - 1) << 32) + a_max) / (2 * (int64_t)a_max));
+    t.pos_mul = (((int64_t)(RM_MODEL_LEVELS - 1) << 40) + a_max) / (2 * (int64_t)a_max); /* < 2^55 */
     /* Monotone: F[i][i] == 0, all values >= 0 and every cell mass >= 0. */
     const unsigned n = RM_MODEL_LEVELS;
     for (unsigned i = 0; i < n; i++) {

@@ -379,9 +379,9 @@ int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
             const rm_channel_t *ch = &core.ch[k];
             const int i = t0 + k;
             r->stop[i] = ch->stop_reason;
-            r->updates[i] = -1;
+            r->iterations[i] = -1;
             switch (ch->stop_reason) {
-            case RM_STOP_CONVERGED: r->converged++; r->updates[i] = ch->ls.k - 1; break;
+            case RM_STOP_CONVERGED: r->converged++; r->iterations[i] = ch->ls.k; break;
             case RM_STOP_ITERATION_CAP: r->cap++; break;
             case RM_STOP_UNREACHABLE: r->unreachable++; break;
             case RM_STOP_FAULT: r->fault++; break;
@@ -391,7 +391,7 @@ int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
     }
     const double tol = ts_y(c->lp.tol);
     for (int i = 0; i < c->n_targets; i++) {
-        if (r->updates[i] >= 0) continue;
+        if (r->iterations[i] >= 0) continue;
         double best = 1e9, best_neg = 1e9;
         for (double A = -c->a_max; A <= c->a_max + 1e-9; A += 0.05) {
             const double y = rs_plant_remnant(plants[0], A, A >= 0 ? -1 : 1);
@@ -406,7 +406,7 @@ int ts_campaign_run(const ts_campaign_t *c, ts_result_t *r)
     int us[1024], nu = 0;
     double sum = 0;
     for (int i = 0; i < c->n_targets; i++) {
-        if (r->updates[i] >= 0) { us[nu++] = r->updates[i]; sum += r->updates[i]; }
+        if (r->iterations[i] >= 0) { us[nu++] = r->iterations[i]; sum += r->iterations[i]; }
     }
     if (nu > 0) {
         qsort(us, (size_t)nu, sizeof(int), cmp_int);

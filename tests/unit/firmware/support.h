@@ -100,7 +100,8 @@ typedef struct ts_result {
     int truly_unreachable; /* failed targets whose nearest reachable level (scan of the plant's
                               remnant curve, both reset signs, 0.05 V steps) is farther than tol */
     int side_unreachable;  /* failed targets with no level within tol on the reset -1 side */
-    int updates[1024];  /* per target: pulses after the first until converged (-1: failed) */
+    int iterations[1024]; /* per target: pulses applied and measured up to the first |e| <= tol, the
+                             first pulse counts (the study's count, = the law's k; -1: failed) */
     uint8_t stop[1024];
     double median, mean;
     int max, min;

@@ -297,7 +297,8 @@ static void test_bad_commands(void **st)
     tick(0, s, 8);
     const rm_command_t bad[] = {
         {0, 0, 0, 0, 0, 0, 0},                                     /* opcode 0 */
-        {9, 0, 0, 0, 0, 0, 0},                                     /* opcode 9 */
+        {RM_OP_GET_PARAM, 0, 0, 0, 0, RM_PARAM_TOL, 0},            /* GET_PARAM: rm_core_get_param */
+        {10, 0, 0, 0, 0, 0, 0},                                    /* opcode 10 */
         {RM_OP_START, 0, 8, 1, 0, 0, 0},                           /* channel 8 of 8 */
         {RM_OP_START, 0, 5, 4, 0, 0, 0},                           /* 5..8 */
         {RM_OP_SELECT_LAW, 0, 0, 0, 4, 0, 0},                      /* law 4 */
@@ -316,7 +317,7 @@ static void test_bad_commands(void **st)
         {RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, 0, RM_Y_WIRE_MAX + 1},
         {RM_OP_SET_TARGET_ALL, 0, 9, 0, 0, 0, 0},
     };
-    const int err[] = {RM_ERR_BAD_OPCODE, RM_ERR_BAD_OPCODE, RM_ERR_BAD_CHANNEL, RM_ERR_BAD_CHANNEL, RM_ERR_BAD_LAW,
+    const int err[] = {RM_ERR_BAD_OPCODE, RM_ERR_BAD_OPCODE, RM_ERR_BAD_OPCODE, RM_ERR_BAD_CHANNEL, RM_ERR_BAD_CHANNEL, RM_ERR_BAD_LAW,
                        RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,
                        RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,
                        RM_ERR_BAD_PARAM,  RM_ERR_INVALID_ARGUMENT, RM_ERR_INVALID_ARGUMENT, RM_ERR_BAD_CHANNEL};

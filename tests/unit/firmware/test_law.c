@@ -78,14 +78,14 @@ static void test_laws_on_model(void **st0)
             if (law == RM_LAW_SAFE_SECANT) assert_true(n <= 2); /* exact model: the seed (plus rounding) */
         }
     }
-    /* safe secant with +-20 % model mismatch on a linear plant: <= 3 updates */
+    /* safe secant with +-20 % model mismatch on a linear plant: <= 4 iterations (pulses) */
     rm_law_params_default(&p);
     for (int g = 0; g < 2; g++) {
         for (int k = 0; k < 9; k++) {
             const double t = -0.35 + 0.08 * k;
             rm_law_step_t r = run_on_model(RM_LAW_SAFE_SECANT, &p, t, g ? 1.2 : 0.8, 0, &s, &n);
             assert_int_equal(r.stop_reason, RM_STOP_CONVERGED);
-            assert_true(n - 1 <= 3);
+            assert_true(n <= 4);
         }
     }
 }
@@ -201,6 +201,7 @@ static void test_params(void **st0)
 static double targets[64];
 
 static double model_gain = 0;
+static double campaign_a_max = 400.0;
 
 static void campaign(int weights, double gain, double sigma, uint8_t law, double tol, int ntar, ts_result_t *r)
 {
@@ -208,7 +209,7 @@ static void campaign(int weights, double gain, double sigma, uint8_t law, double
     memset(&c, 0, sizeof(c));
     c.weights = weights;
     c.n = 1000;
-    c.a_max = 400.0;
+    c.a_max = campaign_a_max;
     c.plant_gain = gain;
     c.model_gain = model_gain;
     c.sigma = sigma;
@@ -225,10 +226,10 @@ static void campaign(int weights, double gain, double sigma, uint8_t law, double
     c.batch = 8;
     c.n_amp = 3;
     assert_int_equal(ts_campaign_run(&c, r), 0);
-    assert_true(r->max_abs_v <= RM_VOLTS(400));
-    printf("# law %d %s model gain %.1f plant gain %.1f sigma %g tol %g: conv %d/%d (cap %d unr %d fault %d, truly unreachable %d) "
-           "updates median %.1f max %d\n",
-           law, weights ? "gaussian" : "uniform", model_gain > 0 ? model_gain : 1.0, gain, sigma, tol, r->converged, ntar, r->cap, r->unreachable, r->fault,
+    assert_true(r->max_abs_v <= ts_qv(campaign_a_max));
+    printf("# A_max %.0f V law %d %s model gain %.1f plant gain %.1f sigma %g tol %g: conv %d/%d (cap %d unr %d fault %d, truly unreachable %d) "
+           "iterations median %.1f max %d\n",
+           campaign_a_max, law, weights ? "gaussian" : "uniform", model_gain > 0 ? model_gain : 1.0, gain, sigma, tol, r->converged, ntar, r->cap, r->unreachable, r->fault,
            r->truly_unreachable, r->median, r->max);
 }
 
@@ -248,17 +249,18 @@ static void test_safe_secant_on_plants(void **st0)
                 /* every failure is a target the plant cannot reach within tol, reported UNREACHABLE */
                 assert_int_equal(r.cap + r.fault + r.other, 0);
                 assert_int_equal(r.unreachable, r.truly_unreachable);
-                /* uniform plant: a few updates. Gaussian plant (staircase steps up to 3.5e-3 > 2 tol):
+                /* uniform plant: a few iterations. Gaussian plant (staircase steps up to 3.5e-3 > 2 tol):
                  * a target reachable only with the other reset sign costs a collapse of the first
-                 * bracket (bisection to 1 LSB, ~20 pulses) first: bound 2 * 22. */
-                if (r.converged > 0 && sig[k] < 1e-3) assert_true(r.max <= (w ? 44 : 6));
+                 * bracket (bisection to 1 LSB, ~20 pulses) first: bound 2 * 22 + 1. */
+                if (r.converged > 0 && sig[k] < 1e-3) assert_true(r.max <= (w ? 45 : 7));
             }
         }
     }
 }
 
 /* the same mismatch seen from the model: the paper plant, the firmware model's gain 0.8 / 1.2
- * (every target reachable): the benchmark goal, median <= 2 and max <= 4 updates, 0 failures */
+ * (every target reachable): the benchmark goal, median <= 3 and max <= 5 iterations (the first
+ * pulse counts), 0 failures */
 static void test_safe_secant_model_mismatch(void **st0)
 {
     (void)st0;
@@ -270,11 +272,11 @@ static void test_safe_secant_model_mismatch(void **st0)
         model_gain = mg[g];
         campaign(0, 1.0, 0, RM_LAW_SAFE_SECANT, 1e-3, nt, &r);
         assert_int_equal(r.converged, nt);
-        assert_true(r.median <= 2.0);
-        assert_true(r.max <= 4);
+        assert_true(r.median <= 3.0);
+        assert_true(r.max <= 5);
         campaign(0, 1.0, 1e-3, RM_LAW_SAFE_SECANT, 5e-3, nt, &r);
         assert_int_equal(r.converged, nt);
-        assert_true(r.max <= 4);
+        assert_true(r.max <= 5);
     }
     model_gain = 0;
 }
@@ -311,13 +313,41 @@ static void test_other_laws_on_plants(void **st0)
     }
 }
 
+/* A_max = 1500 V (Q20.11 3.1e6 raw; PNZT actuators): the laws converge as at 400 V, and no
+ * segment leaves +-A_max. */
+static void test_laws_at_1500_v(void **st0)
+{
+    (void)st0;
+    static ts_result_t r;
+    const int nt = 16;
+    ts_gauss_targets(targets, nt, 0.1, 0.0878, 14);
+    campaign_a_max = 1500.0;
+    campaign(0, 1.0, 0, RM_LAW_SAFE_SECANT, 1e-3, nt, &r);
+    assert_int_equal(r.converged, nt);
+    assert_true(r.median <= 3.0);
+    assert_true(r.max <= 5);
+    assert_true(r.max_abs_v > ts_qv(1000.0)); /* the reset pulses reach -A_max */
+    model_gain = 1.2;
+    campaign(0, 1.0, 1e-4, RM_LAW_SAFE_SECANT, 1e-3, nt, &r);
+    assert_int_equal(r.converged, nt);
+    assert_true(r.max <= 5);
+    model_gain = 0;
+    const uint8_t laws[3] = {RM_LAW_BASELINE, RM_LAW_NEWTON, RM_LAW_SECANT};
+    for (int l = 0; l < 3; l++) {
+        campaign(0, 1.0, 0, laws[l], 1e-3, nt, &r);
+        assert_int_equal(r.fault + r.other, 0);
+        assert_true(r.converged >= nt - r.side_unreachable - (laws[l] == RM_LAW_SECANT ? nt / 2 : 0));
+    }
+    campaign_a_max = 400.0;
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_laws_on_model),        cmocka_unit_test(test_stop_reasons),
         cmocka_unit_test(test_mirrored_reset),       cmocka_unit_test(test_params),
         cmocka_unit_test(test_safe_secant_on_plants), cmocka_unit_test(test_safe_secant_model_mismatch),
-        cmocka_unit_test(test_other_laws_on_plants),
+        cmocka_unit_test(test_other_laws_on_plants), cmocka_unit_test(test_laws_at_1500_v),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

@@ -21,6 +21,11 @@
 static _Alignas(8) uint8_t blob_u[RM_TABLE_BLOB_BYTES], blob_g[RM_TABLE_BLOB_BYTES];
 static ts_cells_t cu, cg;
 static rm_table_t tu, tg;
+/* The same at A_max = 1500 V (PNZT actuators; Q20.11 3.1e6 raw: no int32 overflow anywhere). */
+#define HV 1500.0
+static _Alignas(8) uint8_t blob_uh[RM_TABLE_BLOB_BYTES], blob_gh[RM_TABLE_BLOB_BYTES];
+static ts_cells_t cuh, cgh;
+static rm_table_t tuh, tgh;
 
 static uint64_t rng = 88172645463325252ULL;
 static double urand(void)
@@ -43,6 +48,15 @@ static int setup(void **st)
     rs_plant_free(g);
     ts_write_blob(&cg, 0, 0, blob_g);
     if (rm_table_from_blob(blob_g, sizeof(blob_g), &tg) != 0) return -1;
+    ts_cells_uniform(&cuh, HV);
+    ts_write_blob(&cuh, 0, 0, blob_uh);
+    if (rm_table_from_blob(blob_uh, sizeof(blob_uh), &tuh) != 0) return -1;
+    g = rs_plant_new_gaussian(252, HV, HV / 4, HV / 5, HV * 3 / 8, 0);
+    if (g == NULL) return -1;
+    ts_cells_from_plant(&cgh, g);
+    rs_plant_free(g);
+    ts_write_blob(&cgh, 0, 0, blob_gh);
+    if (rm_table_from_blob(blob_gh, sizeof(blob_gh), &tgh) != 0) return -1;
     return 0;
 }
 
@@ -50,16 +64,17 @@ static double fw_out(const rm_model_t *m) { return ts_y(rm_model_output(m)); }
 
 static void random_histories(const rm_table_t *t, const ts_cells_t *c, const char *name)
 {
+    const double a_max = c->a_max;
     double max_err = 0;
     for (int h = 0; h < 40; h++) {
         rm_model_t m;
         ts_ref_t r;
         assert_int_equal(rm_model_init(&m, t, RM_GAIN_ONE, 0), 0);
         ts_ref_init(&r, c);
-        double amp = 400.0;
+        double amp = a_max;
         for (int k = 0; k < 60; k++) {
             /* mix: uniform random inputs and decaying oscillations (deep memory) */
-            double u = (h % 2 == 0) ? (2 * urand() - 1) * 400.0 : ((k % 2) ? amp : -amp) * (0.5 + 0.5 * urand());
+            double u = (h % 2 == 0) ? (2 * urand() - 1) * a_max : ((k % 2) ? amp : -amp) * (0.5 + 0.5 * urand());
             amp *= 0.93;
             const int32_t q = ts_qv(u);
             assert_int_equal(rm_model_apply(&m, q), 0);
@@ -79,6 +94,8 @@ static void test_vs_reference(void **st)
     (void)st;
     random_histories(&tu, &cu, "uniform");
     random_histories(&tg, &cg, "gaussian");
+    random_histories(&tuh, &cuh, "uniform 1500 V");
+    random_histories(&tgh, &cgh, "gaussian 1500 V");
 }
 
 static void test_everett_nodes_exact(void **st)
@@ -112,11 +129,14 @@ static void test_vs_sim_relay_grid(void **st)
     (void)st;
     const int msub = 16, nf = TS_CELLS * msub; /* 1008 relays per axis */
     static double w[TS_CELLS * 16 * TS_CELLS * 16];
-    for (int which = 0; which < 2; which++) {
-        const ts_cells_t *c = which ? &cg : &cu;
-        const rm_table_t *t = which ? &tg : &tu;
+    static const char *const names[] = {"uniform", "gaussian", "uniform 1500 V", "gaussian 1500 V"};
+    const ts_cells_t *const cs[] = {&cu, &cg, &cuh, &cgh};
+    const rm_table_t *const ts[] = {&tu, &tg, &tuh, &tgh};
+    for (int which = 0; which < 4; which++) {
+        const ts_cells_t *c = cs[which];
+        const rm_table_t *t = ts[which];
         ts_fine_weights(c, msub, w);
-        rs_plant *p = rs_plant_new_weights(nf, 400.0, w, 0);
+        rs_plant *p = rs_plant_new_weights(nf, c->a_max, w, 0);
         assert_non_null(p);
         /* bound: each stored extremum and the input may be off by one fine relay strip */
         double strip = 0;
@@ -135,8 +155,8 @@ static void test_vs_sim_relay_grid(void **st)
             assert_int_equal(rm_model_init(&m, t, RM_GAIN_ONE, 0), 0);
             rs_plant_set_negative_saturation(p);
             for (int k = 0; k < 30; k++) {
-                const int32_t q = ts_qv((2 * urand() - 1) * 400.0);
-                rm_model_apply(&m, q);
+                const int32_t q = ts_qv((2 * urand() - 1) * c->a_max);
+                assert_int_equal(rm_model_apply(&m, q), 0);
                 const double ys = rs_plant_apply(p, ts_v(q));
                 const double bound = 2.0 * strip * (m.n + 1) + FW_REF_BOUND;
                 const double e = fabs(fw_out(&m) - ys);
@@ -146,7 +166,7 @@ static void test_vs_sim_relay_grid(void **st)
             }
         }
         printf("# %s vs sim relay grid n=%d: max |err| = %.3g (bound per step 2*strip*(points+1), strip = %.3g, max %.3g)\n",
-               which ? "gaussian" : "uniform", nf, max_err, strip, max_bound);
+               names[which], nf, max_err, strip, max_bound);
         rs_plant_free(p);
     }
 }

@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 #include <cmocka.h>
 
@@ -151,6 +152,67 @@ static void test_same_as_host_tool(void **st)
     assert_int_equal(rm_table_from_blob(b, sizeof(b), &t), 0);
 }
 
+/* The built-in default table (rm_table_build_uniform): a valid blob of the uniform density,
+ * F[i][j] = ((i - j) / (n - 1))^2, for any A_max up to the limit; refuses what it cannot build. */
+static void test_build_uniform(void **st)
+{
+    (void)st;
+    static _Alignas(8) uint8_t b[RM_TABLE_BLOB_BYTES + 4];
+    rm_table_t t;
+    const int32_t amaxes[] = {RM_VOLT_ONE, RM_VOLTS(400), RM_VOLTS(1500), RM_A_MAX_LIMIT};
+    for (size_t k = 0; k < sizeof amaxes / sizeof amaxes[0]; k++) {
+        memset(&t, 0, sizeof t);
+        assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES, amaxes[k], &t), 0);
+        assert_int_equal(t.a_max, amaxes[k]);
+        assert_int_equal(t.gain, RM_GAIN_ONE);
+        assert_int_equal(t.offset, 0);
+        assert_ptr_equal(t.everett, (const int32_t *)(const void *)(b + RM_TABLE_HEADER_SIZE));
+        assert_int_equal(rm_table_at(&t, RM_MODEL_LEVELS - 1, 0), RM_EV_ONE);
+        assert_int_equal(rm_table_at(&t, 5, 5), 0);
+        const int64_t n1 = RM_MODEL_LEVELS - 1;
+        assert_int_equal(rm_table_at(&t, 21, 0), (int32_t)((21 * 21 * ((int64_t)1 << 30) + n1 * n1 / 2) / (n1 * n1)));
+        rm_table_t again;
+        assert_int_equal(rm_table_from_blob(b, RM_TABLE_BLOB_BYTES, &again), 0);
+    }
+    /* the same values as the test writer's uniform density, within its cumulative rounding of
+     * the cell masses (<= 1 LSB per row of cells summed) */
+    static _Alignas(8) uint8_t w[RM_TABLE_BLOB_BYTES];
+    ts_cells_t c;
+    ts_cells_uniform(&c, 400.0);
+    ts_write_blob(&c, 1.0, 0, w);
+    rm_table_t tw;
+    assert_int_equal(rm_table_from_blob(w, sizeof w, &tw), 0);
+    assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES, RM_VOLTS(400), &t), 0);
+    for (unsigned i = 0; i < RM_MODEL_LEVELS; i += 3)
+        for (unsigned j = 0; j <= i; j += 2) assert_true(abs(rm_table_at(&t, i, j) - rm_table_at(&tw, i, j)) <= RM_MODEL_LEVELS);
+    /* refusals; out untouched */
+    memset(&t, 0x5A, sizeof t);
+    const rm_table_t before = t;
+    assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES, 0, &t), -RM_ERR_BLOB_A_MAX);
+    assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES, RM_VOLT_ONE - 1, &t), -RM_ERR_BLOB_A_MAX);
+    assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES, RM_A_MAX_LIMIT + 1, &t), -RM_ERR_BLOB_A_MAX);
+    assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES - 1, RM_VOLTS(400), &t), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_table_build_uniform(NULL, RM_TABLE_BLOB_BYTES, RM_VOLTS(400), &t), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_table_build_uniform(b + 2, RM_TABLE_BLOB_BYTES, RM_VOLTS(400), &t), -RM_ERR_BLOB_ALIGNMENT);
+    assert_memory_equal(&t, &before, sizeof t);
+    assert_int_equal(rm_table_build_uniform(b, RM_TABLE_BLOB_BYTES, RM_VOLTS(400), NULL), 0); /* blob only */
+}
+
+/* rm_core_strerror: the schema's text, for a code negated or not; never NULL. */
+static void test_strerror(void **st)
+{
+    (void)st;
+    assert_string_equal(rm_core_strerror(0), "no error");
+    assert_string_equal(rm_core_strerror(-RM_ERR_BLOB_CRC), "table blob: CRC-32 mismatch");
+    assert_string_equal(rm_core_strerror(RM_ERR_BLOB_CRC), "table blob: CRC-32 mismatch");
+    for (int e = RM_ERR_INVALID_ARGUMENT; e <= RM_ERR_STATE; e++) {
+        assert_non_null(rm_core_strerror(-e));
+        assert_string_not_equal(rm_core_strerror(-e), "unknown error");
+    }
+    assert_string_equal(rm_core_strerror(-1000), "unknown error");
+    assert_non_null(rm_core_strerror(INT32_MIN));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -158,6 +220,8 @@ int main(void)
         cmocka_unit_test_setup(test_bad, setup),
         cmocka_unit_test(test_crc),
         cmocka_unit_test(test_same_as_host_tool),
+        cmocka_unit_test(test_build_uniform),
+        cmocka_unit_test(test_strerror),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

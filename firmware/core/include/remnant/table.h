@@ -63,7 +63,8 @@ typedef struct rm_table {
     int32_t a_max;          /* Q20.11 */
     int32_t gain;           /* Q16.16 */
     int32_t offset;         /* Q11.20 */
-    int32_t pos_mul;        /* grid cells per volt-LSB, Q.32: (n-1) * 2^32 / (2 A_max) (derived) */
+    int64_t pos_mul;        /* grid cells per volt-LSB, Q.40: (n-1) * 2^40 / (2 A_max) (derived; Q.32
+                             * lost 1e-5 of the position at 1500 V) */
     uint16_t levels;        /* RM_MODEL_LEVELS */
 } rm_table_t;
 
