@@ -101,7 +101,7 @@ persist_stop() {
   fi
   : >"$VMDIR/halt"
   vm_ring halt
-  # The agent stops every guest process (SIGTERM, 1 s, SIGKILL), then PID 1 syncs and powers off.
+  # The agent stops every guest process (SIGTERM, up to 1 s, SIGKILL), then PID 1 syncs and powers off.
   while kill -0 "$VPID" 2>/dev/null && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done
   if kill -0 "$VPID" 2>/dev/null; then
     say "VM '$NAME' did not halt within 10 s: stopping its kernel"
@@ -115,7 +115,7 @@ persist_stop() {
 persist_attach() {
   local id job rc='' holder t1 t2 gone=0 limit=${VM_TIMEOUT:-0} start=$SECONDS
   [[ "$limit" =~ ^[0-9]+$ ]] || { echo "$PROG: bad VM_TIMEOUT '$limit' (seconds)" >&2; exit 2; }
-  vm_load
+  vm_load || true
   if ! vm_alive; then
     say "ERROR: VM '$NAME' is not running (stale state of pid ${VPID:-?}; start it again with: $PROG --start$(name_opt))"
     exit 125

@@ -29,10 +29,25 @@ run_job() {   # $1 = job dir; runs in a subshell of the agent
   echo "$rc" >"$j/rc"
 }
 
+others_left() {   # a user process other than init and this agent? (kernel threads: empty cmdline)
+  local p a
+  for p in /proc/[0-9]*; do
+    p=${p#/proc/}
+    if [ "$p" = 1 ] || [ "$p" = "$BASHPID" ]; then continue; fi
+    IFS= read -r -d '' a <"/proc/$p/cmdline" 2>/dev/null && return 0
+  done
+  return 1
+}
+
 halt_all() {
   echo "VM-AGENT halt requested"
+  local i
   kill -TERM -1 2>/dev/null   # every process but this one and init
-  sleep 1
+  # Up to 1 s for them to exit; read -t: a sleep without an exec.
+  for i in 1 2 3 4 5 6 7 8 9 10; do
+    others_left || break
+    read -r -t 0.1 -u 3 _
+  done
   kill -KILL -1 2>/dev/null
   exit 0
 }
