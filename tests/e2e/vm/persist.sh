@@ -64,6 +64,8 @@ persist_start() {
   VPID=$!
   disown "$VPID" 2>/dev/null || true
   echo "$VPID" >"$VMDIR/pid"
+  # Interrupted while it boots: no half-started VM is left behind.
+  trap 'say "interrupted: stopping VM '"'"'$NAME'"'"'"; stop_uml "$VPID" "$VUMID"; VM_KEEP=0 vm_reap; exit 130' INT TERM HUP
   until [ -s "$VMDIR/ready" ]; do
     if ! kill -0 "$VPID" 2>/dev/null || [ $n -ge $((BOOT_LIMIT * 10)) ]; then
       [ $n -ge $((BOOT_LIMIT * 10)) ] && say "TIMEOUT: VM '$NAME' not ready after ${BOOT_LIMIT}s"
@@ -76,6 +78,11 @@ persist_start() {
     fi
     sleep 0.1; n=$((n + 1))
   done
+  trap - INT TERM HUP
+  # The pid UML records itself (the same unless setsid had to fork).
+  if read -r n <"$UMLDIR/$VUMID/pid" 2>/dev/null && [[ "$n" =~ ^[0-9]+$ ]] && [ "$n" != "$VPID" ]; then
+    VPID=$n; echo "$VPID" >"$VMDIR/pid"
+  fi
   say "VM '$NAME' is running (pid $VPID, $VCAN up); run commands in it with: $PROG --attach$(name_opt) CMD"
 }
 
