@@ -1,8 +1,8 @@
 /* Convergence of the fixed-point core on the paper's plant: the sim plant (sim_c.h) plays the
  * mirror, the core (its state machine, scheduler and laws) drives it through DriveSegments and
  * gets Measurements back. 100 targets y_d ~ N(0.1, 0.0878) (seeded), tol 1e-3.
- * "updates" = pulses after the first one, up to and including the converged one
- * (iterations in the study's sense = updates + 1).
+ * Iterations are counted as the study counts them: pulses applied and measured up to the first
+ * |e| <= tol, the first pulse included (= the law's k, ChannelStatus.Iteration).
  *
  *   convergence [--seed N] [--noise S[,S...]] [--tol T] [--weights uniform|gaussian] [--n N]
  *               [--samples K] [--batch B] [--amps A]
@@ -110,7 +110,8 @@ int main(int argc, char **argv)
            weights ? "gaussian" : "uniform", n, samples, (unsigned long long)seed);
     printf("model: the plant's weights resampled to %d levels (fixed point, Q formats of fixed.h); %d channels in parallel, %d amplifiers\n",
            RM_MODEL_LEVELS, batch, amps);
-    printf("tol = %g; updates = pulses after the first one until |e| <= tol; lambda_max = 2 / max rho' = %.1f V\n", tol, lam_max);
+    printf("tol = %g; iterations = pulses applied and measured up to the first |e| <= tol, the first pulse counts\n"
+           "(as in the study and ChannelStatus.Iteration); lambda_max = 2 / max rho' = %.1f V\n", tol, lam_max);
     int rc = 0;
     for (int ni = 0; ni < n_noise; ni++) {
         const double sigma = noises[ni];
@@ -149,6 +150,6 @@ int main(int argc, char **argv)
            "so with gain 1.2 (spacing 2.4e-3 > 2 tol) about 17 %% of the targets cannot be met within tol = 1e-3.\n"
            "plant gain g: the sim plant's output is scaled by g (rs_plant_set_gain), the model is the unscaled weights;\n"
            "model gain g: the plant is the paper's, the firmware model's channel gain is g (same mismatch, seen from the model).\n");
-    printf("goal (safe secant with a +-20 %% mismatched model): median <= 2, max <= 4 updates, 0 failures\n");
+    printf("goal (safe secant with a +-20 %% mismatched model): median <= 3, max <= 5 iterations, 0 failures\n");
     return rc;
 }
