@@ -25,6 +25,7 @@ def test_node5_frames_decode_with_the_written_dbc_and_plain_cantools(tmp_path, p
     sig = db.decode_message(hb.arbitration_id, bytes(hb.data))
     assert sig["Channels"] == 256 and sig["AMax"] == 1200.0
     assert str(sig["State"]) == "RUNNING"  # the value tables came along
+    assert "node 5's identifier" in db.get_message_by_name("Heartbeat").comment
     ack = proto.encode("CommandAck", 5, {"Seq": 3, "Opcode": wire.Opcode.GET_PARAM,
                                          "Result": wire.Error.BAD_PARAM, "Detail": -7},
                        scaling=False)

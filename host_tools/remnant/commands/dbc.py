@@ -33,6 +33,9 @@ def node_dbc(node: int) -> str:
     db = cantools.database.load_file(str(dbc_path()), database_format="dbc", strict=True)
     for m in db.messages:
         m.frame_id += node
+        if m.comment and node:  # the generator's note on where a message is listed
+            m.comment = m.comment.replace("Listed at its node-0 identifier",
+                                          f"Listed at node {node}'s identifier (base + {node})")
     return db.as_dbc_string()
 
 
