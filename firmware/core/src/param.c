@@ -5,7 +5,7 @@
  * each one is stored (STORE_<NAME> below: a field of rm_law_params_t / rm_core_config_t, or a
  * special case). A schema parameter without a STORE_<NAME> line is a compile error.
  * Cross-checks that depend on the node (a0, a1 <= A_max; n_amp <= channels; the combined model
- * gain) stay in code: rm_law_params_check, check_config, rm_model_calibration. */
+ * gain) stay in code: rm_law_params_check, rm_param_check_config, rm_model_calibration. */
 #include <stddef.h>
 #include <string.h>
 #include "core_internal.h"

@@ -32,6 +32,8 @@
  * that pulse's measurement (unchanged even if noise puts that one within tol). The parking
  * pulse is not counted in k (the reported iteration): k counts the law's iterations and never
  * exceeds max_iter; a parked channel applied at most one pulse more (k + 1).
+ * Implementation: one file per law (src/law_<name>.c) behind a table in src/law.c; see
+ * src/law_internal.h for how to add one.
  * Hold and re-engage: after CONVERGED the channel holds; a later measurement with
  * |e| > reengage (>= tol) re-engages it (the core does that, see core.h). */
 #ifndef REMNANT_LAW_H
