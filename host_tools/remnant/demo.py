@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from remnant.cli import CliError
-from remnant.wire import PARAMS, REMNANT_SCALE, StopReason
+from remnant.wire import PARAMS, REMNANT_SCALE, VOLT_SCALE, StopReason
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_NODE = Path("build") / "firmware" / "port" / "linux" / "remnant-node"
@@ -230,7 +230,8 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
             except CliError:
                 if time.monotonic() > end:
                     raise
-        say(f"node {cfg.node}: heartbeat, {hb['Channels']} channels ({binary})")
+        say(f"node {cfg.node}: heartbeat, {hb['Channels']} channels, A_max "
+            f"{hb['AMax'] * VOLT_SCALE:g} V ({binary})")
         if cfg.measurement_timeout_ms is not None:
             client.set_param(cfg.node, "timeout_us", round(cfg.measurement_timeout_ms * 1000))
         client.command(cfg.node, "SELECT_LAW", law=LAWS[cfg.law])
