@@ -66,7 +66,7 @@ def test_good_table_gets_as_far_as_the_bus(tmp_path):
     assert "cannot open CAN bus" in r.stderr
 
 
-@pytest.mark.parametrize("kind,expect", [("crc", "CRC-32 mismatch"), ("magic", "bad magic"),
+@pytest.mark.parametrize("kind,expect", [("crc", "CRC-32 mismatch"), ("magic", "not a table blob"),
                                          ("levels", "levels"), ("short", "length"),
                                          ("missing", "No such file")])
 def test_bad_table(tmp_path, kind, expect):
