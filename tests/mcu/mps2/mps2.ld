@@ -13,5 +13,5 @@ SECTIONS
   _sidata = LOADADDR(.data);
   .data : { _sdata = .; *(.data*) . = ALIGN(4); _edata = .; } > RAM AT > CODE
   .bss (NOLOAD) : { _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > RAM
-  .stack (NOLOAD) : { . = ALIGN(8); . = . + 0x40000; _estack = .; } > RAM
+  .stack (NOLOAD) : { . = ALIGN(8); _sstack = .; . = . + 0x40000; _estack = .; } > RAM
 }

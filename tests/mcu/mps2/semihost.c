@@ -33,14 +33,40 @@ static void __attribute__((noreturn)) finish(int status)
     }
 }
 
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sstack, _estack;
+
+#define STACK_PAINT 0xA5A5A5A5U
+
+/* Stack high-water mark: the stack is painted before main(); the deepest word overwritten
+ * gives the bytes used. Printed as "mcu.stack_used" (not a host line: scripts/mcu-test drops
+ * mcu.* lines before comparing). */
+static void paint_stack(void)
+{
+    volatile uint32_t here = 0;
+    const uintptr_t below = (uintptr_t)&here - 64U; /* leave this frame alone */
+    for (uint32_t *p = &_sstack; (uintptr_t)p < below; p++) {
+        *p = STACK_PAINT;
+    }
+}
+
+static uint32_t stack_used(void)
+{
+    const uint32_t *p = &_sstack;
+    while (p < &_estack && *p == STACK_PAINT) {
+        p++;
+    }
+    return (uint32_t)((uintptr_t)&_estack - (uintptr_t)p);
+}
 
 void reset_handler(void);
 void reset_handler(void)
 {
     memcpy(&_sdata, &_sidata, (size_t)((uintptr_t)&_edata - (uintptr_t)&_sdata));
     memset(&_sbss, 0, (size_t)((uintptr_t)&_ebss - (uintptr_t)&_sbss));
-    finish(main());
+    paint_stack();
+    const int r = main();
+    vec_int("mcu.stack_used", stack_used());
+    finish(r);
 }
 
 static void fault_handler(void)
