@@ -46,10 +46,6 @@ extern "C" {
 #define RM_A_MAX_LIMIT ((int32_t)RM_A_MAX_LIMIT_V * RM_VOLT_ONE)
 #define RM_AFRAC_FRAC_BITS 19                            /* drive voltage / A_max, Q0.19 */
 #define RM_AFRAC_ONE ((int32_t)1 << RM_AFRAC_FRAC_BITS)  /* +A_max */
-/* Protocol version 1 (21-bit Q20.11 volts on the wire, A_max <= 511 V); until the CAN glue sends
- * fractions. */
-#define RM_VOLT_WIRE_MIN (-((int32_t)1 << 20))
-#define RM_VOLT_WIRE_MAX (((int32_t)1 << 20) - 1)
 /* Remnants: 22-bit signed on the wire, [-2, 2); raw -2^21 means "sensor lost". */
 #define RM_Y_WIRE_MIN (-((int32_t)1 << 21))
 #define RM_Y_WIRE_MAX (((int32_t)1 << 21) - 1)
