@@ -49,9 +49,10 @@ target_compile_options(rm_vec_out PRIVATE ${RM_MCU_WARNINGS})
 if(CMAKE_CROSSCOMPILING)
   # Images for the emulated mps2 board: semihosting start-up, no newlib start files (and no
   # printf: it would bring floating-point code), libc only for memcpy / memset.
-  set(RM_MPS2_LD ${CMAKE_CURRENT_LIST_DIR}/mps2/mps2.ld)
+  set(RM_MCU_DIR ${CMAKE_CURRENT_LIST_DIR})  # the function below runs from other folders too
+  set(RM_MPS2_LD ${RM_MCU_DIR}/mps2/mps2.ld)
   function(rm_mps2_image name)
-    add_executable(${name} ${ARGN} ${CMAKE_CURRENT_LIST_DIR}/mps2/semihost.c)
+    add_executable(${name} ${ARGN} ${RM_MCU_DIR}/mps2/semihost.c)
     set_target_properties(${name} PROPERTIES SUFFIX .elf LINK_DEPENDS ${RM_MPS2_LD})
     target_compile_options(${name} PRIVATE ${RM_MCU_WARNINGS})
     target_link_options(${name} PRIVATE -nostartfiles -T${RM_MPS2_LD} -Wl,-Map=${name}.map

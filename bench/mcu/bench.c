@@ -1,0 +1,129 @@
+/* Instructions per channel per iteration of core + CAN glue on an emulated Cortex-M
+ * (qemu-system-arm -M mps2-an500 -icount shift=0: one instruction = 1 ns of virtual time;
+ * the CMSDK timer 0 at 25 MHz then ticks once per 40 instructions). Every channel of the node
+ * (RM_MAX_CHANNELS of them, 8 amplifiers) converges on a toy plant (one model per channel);
+ * only the node's calls (rm_can_handle_frame, rm_can_poll_tx) are timed, not the plant.
+ * Also the idle cost: one poll of a node whose channels all hold. Printed as key value lines. */
+#include <stdint.h>
+#include <string.h>
+
+#include "remnant/can/glue.h"
+#include "remnant/remnant_core.h"
+#include "vec_out.h"
+
+#define TIMER0_CTRL (*(volatile uint32_t *)0x40000000U)
+#define TIMER0_VALUE (*(volatile uint32_t *)0x40000004U)
+#define TIMER0_RELOAD (*(volatile uint32_t *)0x40000008U)
+#define INSNS_PER_TICK 40U /* 1 GHz of icount / 25 MHz timer */
+#define STEP_US 100U
+#define RUN_MS 20000U
+
+static rm_core_t g_core;
+static rm_can_glue_t g_glue;
+static rm_model_t g_plant[RM_MAX_CHANNELS];
+static rm_table_t g_table;
+static _Alignas(4) uint8_t g_blob[RM_TABLE_BLOB_BYTES];
+static uint64_t g_ticks; /* timer ticks spent in the node */
+static uint32_t g_measured, g_now;
+
+static uint32_t ticks(void) { return TIMER0_VALUE; } /* counts down */
+
+static void node_rx(uint32_t base, const uint8_t *data, uint8_t len)
+{
+    const uint32_t t0 = ticks();
+    (void)rm_can_handle_frame(&g_glue, &g_core, g_now, rm_can_id(base, 0), data, len);
+    g_ticks += (uint32_t)(t0 - ticks());
+}
+
+static void plant(const rm_can_frame_t *f)
+{
+    rm_wire_drive_segments_t d;
+    rm_wire_measurements_t m;
+    uint8_t buf[RM_WIRE_MEASUREMENTS_LENGTH];
+    if (rm_wire_drive_segments_unpack(&d, f->data, f->len) != 0) {
+        return;
+    }
+    memset(&m, 0, sizeof m);
+    m.seq = d.seq;
+    for (unsigned k = 0; k < d.count; k++) {
+        const uint16_t c = d.slot[k].channel;
+        (void)rm_model_apply(&g_plant[c], rm_volt_from_afrac(d.slot[k].voltage, g_table.a_max));
+        if (d.slot[k].measure) {
+            m.slot[m.count].channel = c;
+            m.slot[m.count].remnant = rm_model_output(&g_plant[c]);
+            m.count++;
+        }
+    }
+    if (m.count > 0U && rm_wire_measurements_pack(buf, sizeof buf, &m) > 0) {
+        g_measured += m.count;
+        node_rx(RM_WIRE_MEASUREMENTS_BASE, buf, sizeof buf);
+    }
+}
+
+static unsigned poll(void)
+{
+    rm_can_frame_t f;
+    unsigned n = 0;
+    for (;;) {
+        const uint32_t t0 = ticks();
+        const int r = rm_can_poll_tx(&g_glue, &g_core, g_now, &f);
+        g_ticks += (uint32_t)(t0 - ticks());
+        if (r != 1) {
+            return n;
+        }
+        n++;
+        if (rm_can_base(f.id) == RM_WIRE_DRIVE_SEGMENTS_BASE) {
+            plant(&f);
+        }
+    }
+}
+
+int main(void)
+{
+    rm_core_config_t cfg;
+    rm_node_summary_t sum;
+    uint8_t buf[RM_WIRE_NODE_COMMAND_LENGTH];
+    TIMER0_RELOAD = 0xFFFFFFFFU;
+    TIMER0_VALUE = 0xFFFFFFFFU;
+    TIMER0_CTRL = 1U;
+    (void)rm_table_build_uniform(g_blob, sizeof g_blob, 400 * RM_VOLT_ONE, &g_table);
+    rm_core_config_default(&cfg);
+    cfg.table = &g_table;
+    cfg.channels = RM_MAX_CHANNELS;
+    cfg.slew = 4000; /* fast ramps: the node, not the ramps, sets the pace */
+    if (rm_core_init(&g_core, &cfg) != 0 || rm_can_glue_init(&g_glue, 0, RM_MAX_CHANNELS, g_now) != 0) {
+        return 1;
+    }
+    for (unsigned c = 0; c < RM_MAX_CHANNELS; c++) {
+        (void)rm_model_init(&g_plant[c], &g_table, 65536 - 3000 + (int32_t)(c % 64U) * 100, 0);
+    }
+    const rm_wire_node_command_t tgt = {.opcode = RM_OP_SET_TARGET_ALL, .seq = 1, .value = 300000};
+    const rm_wire_node_command_t go = {.opcode = RM_OP_START, .seq = 2};
+    (void)rm_wire_node_command_pack(buf, sizeof buf, &tgt);
+    node_rx(RM_WIRE_NODE_COMMAND_BASE, buf, sizeof buf);
+    (void)rm_wire_node_command_pack(buf, sizeof buf, &go);
+    node_rx(RM_WIRE_NODE_COMMAND_BASE, buf, sizeof buf);
+    for (unsigned t = 0; t < RUN_MS * 1000U / STEP_US; t++) {
+        g_now += STEP_US;
+        (void)poll();
+        (void)rm_core_summary(&g_core, &sum);
+        if (sum.active == 0U && t > 10U) {
+            break;
+        }
+    }
+    const uint64_t busy = g_ticks * INSNS_PER_TICK;
+    vec_int("bench.channels", RM_MAX_CHANNELS);
+    vec_int("bench.measurements", g_measured);
+    vec_int("bench.holding", sum.holding);
+    vec_int("bench.node_insns", (int64_t)busy);
+    vec_int("bench.insns_per_channel_iteration", g_measured ? (int64_t)(busy / g_measured) : -1);
+    /* idle: every channel holds; one poll per 1 ms tick (heartbeat excluded: between beats) */
+    g_ticks = 0;
+    const unsigned idle_polls = 50;
+    for (unsigned i = 0; i < idle_polls; i++) {
+        g_now += 1000U;
+        (void)poll();
+    }
+    vec_int("bench.idle_insns_per_1ms_poll", (int64_t)(g_ticks * INSNS_PER_TICK / idle_polls));
+    return 0;
+}
