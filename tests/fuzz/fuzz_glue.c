@@ -78,6 +78,27 @@ typedef struct harness {
 } harness_t;
 
 static harness_t H;
+static int trace; /* FUZZ_GLUE_TRACE set: every record and frame on stderr (reproducers) */
+
+static void trace_frame(const harness_t *h, const char *dir, uint32_t id, const uint8_t *d, uint8_t len)
+{
+    if (!trace) {
+        return;
+    }
+    fprintf(stderr, "t=%10u %s id 0x%03x len %2u:", h->now, dir, id, len);
+    for (uint8_t k = 0; k < len && k < 24U; k++) {
+        fprintf(stderr, " %02x", d[k]);
+    }
+    if (rm_can_base(id) == RM_WIRE_DRIVE_SEGMENTS_BASE && len == RM_WIRE_DRIVE_SEGMENTS_LENGTH) {
+        rm_wire_drive_segments_t m;
+        (void)rm_wire_drive_segments_unpack(&m, d, len);
+        fprintf(stderr, " | seq %u:", m.seq);
+        for (unsigned k = 0; k < m.count && k < RM_WIRE_DRIVE_SEGMENTS_SLOTS; k++) {
+            fprintf(stderr, " ch%u%s %d", m.slot[k].channel, m.slot[k].measure ? "(m)" : "", m.slot[k].voltage);
+        }
+    }
+    fputc('\n', stderr);
+}
 
 static void on_measured(void *ctx, uint8_t seq, uint16_t channel)
 {
@@ -107,6 +128,7 @@ static int drain(harness_t *h, const char *what)
         if (!rm_can_poll_tx(&h->glue, &h->core, h->now, &f)) {
             break;
         }
+        trace_frame(h, "tx", f.id, f.data, f.len);
         fc_check(&h->fc, &f, what, on_measured, h);
         note_core(h);
     }
@@ -116,6 +138,7 @@ static int drain(harness_t *h, const char *what)
 
 static void deliver(harness_t *h, uint32_t id, const uint8_t *d, uint8_t len, const char *what)
 {
+    trace_frame(h, "rx", id, d, len);
     (void)rm_can_handle_frame(&h->glue, &h->core, h->now, id, d, len);
     note_core(h);
     (void)drain(h, what);
@@ -175,6 +198,7 @@ static void plant_answer(harness_t *h, input_t *in, int automatic)
             fc_fail("harness: Measurements do not pack");
         }
         /* the answer may make the node send more measured segments: they join the list */
+        trace_frame(h, "rx", rm_can_id(RM_WIRE_MEASUREMENTS_BASE, h->fc.node), d, sizeof d);
         (void)rm_can_handle_frame(&h->glue, &h->core, h->now,
                                   rm_can_id(RM_WIRE_MEASUREMENTS_BASE, h->fc.node), d, sizeof d);
         note_core(h);
@@ -268,6 +292,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (size < 7U) {
         return 0;
     }
+    trace = getenv("FUZZ_GLUE_TRACE") != NULL;
     (void)setup(h, &in);
     (void)drain(h, "start-up");
     while (in.n > 0U) {
@@ -300,6 +325,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             break;
         }
         case 5:
+            if (trace) {
+                fprintf(stderr, "t=%10u rm_can_shutdown()\n", h->now);
+            }
             (void)rm_can_shutdown(&h->glue, &h->core, h->now);
             fc_note_shutdown(&h->fc);
             note_core(h);

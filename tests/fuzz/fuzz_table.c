@@ -154,7 +154,7 @@ static void check_core(const rm_table_t *t, input_t *in)
     if (rm_model_init(&plant, t, 65536, 0) != 0) fc_fail("plant model refused");
     const rm_command_t law = {.opcode = RM_OP_SELECT_LAW, .law = (uint8_t)(take(in) % RM_LAW_COUNT)};
     (void)rm_core_command(&core, &law);
-    const int32_t target = (int32_t)(take32(in) % (1U << 22)) - (1 << 21) + 1; /* any i22 but SENSOR_LOST */
+    const int32_t target = (int32_t)(take32(in) % ((1U << 22) - 1U)) - (1 << 21) + 1; /* any i22 but SENSOR_LOST */
     const rm_target_t tg = {.channel = 0, .target = target};
     if (rm_core_set_targets(&core, &tg, 1) != 0) fc_fail("target %d refused", target);
     const rm_command_t start = {.opcode = RM_OP_START};
