@@ -91,15 +91,15 @@ static void check_drive(fc_state_t *s, const rm_can_frame_t *f, const char *what
                 fc_fail("channel %u driven to raw %d after rm_can_stopped() said 1 [%s]", sl->channel,
                         sl->voltage, what);
             }
-            if (sl->voltage != 0 && s->zeroed[sl->channel]) {
-                fc_fail("channel %u driven again (raw %d) after rm_can_shutdown() had ramped it to 0 V "
-                        "[%s]",
-                        sl->channel, sl->voltage, what);
-            }
-            if (sl->voltage == 0) {
-                s->zeroed[sl->channel] = 1U;
+            const int32_t last = s->v_sent[sl->channel], v = sl->voltage;
+            const int towards_0 = v == 0 || (last > 0 && v > 0 && v <= last) || (last < 0 && v < 0 && v >= last);
+            if (!towards_0) {
+                fc_fail("channel %u driven to raw %d (last sent %d) after rm_can_shutdown(): not a ramp "
+                        "towards 0 V [%s]",
+                        sl->channel, v, last, what);
             }
         }
+        s->v_sent[sl->channel] = sl->voltage;
         if (sl->measure && on_measured != NULL) {
             on_measured(ctx, d.seq, sl->channel);
         }

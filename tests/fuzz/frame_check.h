@@ -10,10 +10,10 @@
  *    State / StopReason / Law beyond their enums, Iteration > 255 (by type);
  *  - CommandAck: Result > 0; NodeError: Code >= 0;
  *  - Heartbeat: another Channels, ProtocolVersion or AMax than the node's;
- *  - after rm_can_shutdown(): a channel that was sent 0 V is driven again (any non-zero
- *    segment after its first 0 V one), or any non-zero segment once rm_can_stopped() said 1.
- *    (Segments the glue had buffered before the shutdown may still go out first: the glue
- *    sends them in order before the abort ramps; its contract is "abort every channel".) */
+ *  - after rm_can_shutdown(): any segment that is not a ramp towards 0 V, i.e. other than 0 V
+ *    or a voltage of the same sign and no larger than the channel's last one sent (segments the
+ *    glue had buffered before the shutdown included: sending one of those is driving after
+ *    shutdown too), and any non-zero segment once rm_can_stopped() said 1. */
 #ifndef REMNANT_FUZZ_FRAME_CHECK_H
 #define REMNANT_FUZZ_FRAME_CHECK_H
 
@@ -27,7 +27,7 @@ typedef struct fc_state {
     int32_t a_max;           /* Q20.11 */
     int shutdown;            /* rm_can_shutdown() was called */
     int stopped_seen;        /* rm_can_stopped() returned 1 after the shutdown */
-    uint8_t zeroed[RM_MAX_CHANNELS]; /* after the shutdown: this channel was sent 0 V */
+    int32_t v_sent[RM_MAX_CHANNELS]; /* last Voltage raw (fraction of A_max) sent per channel */
     uint8_t slew_seen[65536 / 8];    /* slews the core has had (fc_note_slew) */
     /* what the last frame was, for the harness */
     uint32_t acks, errors, drives, statuses, heartbeats;
