@@ -64,6 +64,12 @@ int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us)
     rm_can_clock(g, now_us);
     g->shutting_down = 1U;
     g->core_idle = 0;
+    /* segments taken from the core but not sent would drive on (a whole pulse): drop them; the
+     * abort ramps (core) and safety_ramps (v_last) take every channel from its last sent
+     * voltage to 0 V */
+    g->seg_len = 0;
+    g->hold_drive.on = 0;
+    g->hold_meas.on = 0;
     return rm_core_command(core, &cmd);
 }
 

@@ -53,6 +53,11 @@ static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command
     if (cmd->opcode == RM_WIRE_OPCODE_SET_TARGETS) {
         return -RM_ERR_BAD_OPCODE; /* reserved for the ack of a SetTargets frame */
     }
+    /* after rm_can_shutdown nothing may move the mirror again: only reads and ABORT / STOP */
+    if (g->shutting_down && cmd->opcode != RM_OP_QUERY && cmd->opcode != RM_OP_GET_PARAM &&
+        cmd->opcode != RM_OP_ABORT && cmd->opcode != RM_OP_STOP) {
+        return -RM_ERR_STATE;
+    }
     if (cmd->opcode == RM_OP_GET_PARAM) {
         return rm_core_get_param(core, cmd->param_id, cmd->channel_first, detail);
     }
@@ -129,7 +134,7 @@ static int on_targets(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, ui
         t[k].channel = m.slot[k].channel;
         t[k].target = m.slot[k].target;
     }
-    r = rm_core_set_targets(core, t, m.count);
+    r = g->shutting_down ? -RM_ERR_STATE : rm_core_set_targets(core, t, m.count);
     if (r != 0) {
         g->count.rx_malformed++;
     }
@@ -144,6 +149,9 @@ static int measurement(rm_can_glue_t *g, rm_core_t *core, uint32_t now,
     if (s->channel >= g->channels) {
         g->count.rx_malformed++;
         return -RM_ERR_BAD_CHANNEL;
+    }
+    if (g->shutting_down) {
+        return -RM_CAN_ERR_UNEXPECTED_MEASUREMENT; /* a HOLD channel would re-engage: drive again */
     }
     const int r = rm_core_on_measurement(core, now, s->channel, s->remnant);
     if (s->remnant == RM_SENSOR_LOST) {

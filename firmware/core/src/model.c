@@ -298,14 +298,14 @@ int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope
         const int64_t c0 = (int64_t)rm_table_at(t, I + 1U, 0U) - rm_table_at(t, I, 0U);
         const int64_t cz = ((int64_t)rm_table_at(t, I + 1U, Z) - rm_table_at(t, I, Z)) * (POS_ONE - fz) +
                            ((int64_t)rm_table_at(t, I + 1U, Z + 1U) - rm_table_at(t, I, Z + 1U)) * fz;
-        d = 2 * rm_shr_round64((c0 << 16) - cz, 16);
+        d = 2 * rm_shr_round64(c0 * POS_ONE - cz, 16);
     } else if (reset_sign > 0 && Z > I && fa != POS_ONE) {
         /* fast path: 2 * (dE/dbeta(0, A) - dE/dbeta(A_max, A)) */
         const unsigned L = RM_MODEL_LEVELS - 1U;
         const int64_t cz = ((int64_t)rm_table_at(t, Z, I + 1U) - rm_table_at(t, Z, I)) * (POS_ONE - fz) +
                            ((int64_t)rm_table_at(t, Z + 1U, I + 1U) - rm_table_at(t, Z + 1U, I)) * fz;
         const int64_t cl = (int64_t)rm_table_at(t, L, I + 1U) - rm_table_at(t, L, I);
-        d = 2 * rm_shr_round64(cz - (cl << 16), 16);
+        d = 2 * rm_shr_round64(cz - cl * POS_ONE, 16);
     } else if (reset_sign < 0) {
         d = 2 * (everett_dpos(t, pa, 0, 0) - everett_dpos(t, pa, pz, 0));
     } else {

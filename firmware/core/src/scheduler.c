@@ -74,7 +74,7 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
             rm_ch_fault(core, i);
         }
     }
-    core->rr_seg = stalled ? resume : (uint16_t)((core->rr_seg + 1U) % nch);
+    core->rr_seg = (uint16_t)(stalled ? resume : (core->rr_seg + 1U) % nch);
     /* 3. grant free amplifiers round robin to channels waiting in RESET */
     const uint16_t base = core->rr_amp;
     for (uint16_t k = 0; k < nch && core->amps_in_use < core->cfg.n_amp && n < cap; k++) {
