@@ -896,9 +896,10 @@ def render_python(s: Schema) -> str:
     w('"""')
     w("from __future__ import annotations")
     w("")
-    w("import math")
     w("from dataclasses import dataclass")
     w("from enum import IntEnum")
+    w("")
+    w("from remnant._param import Param  # hand-written (remnant/_param.py); here it is only data")
     w("")
     for k, v in (("PROTOCOL_VERSION", s.version), ("NODE_BITS", s.node_bits),
                  ("NODE_MASK", f"0x{s.node_mask:03X}"), ("BASE_MASK", f"0x{s.base_mask:03X}"),
@@ -999,7 +1000,7 @@ def render_python(s: Schema) -> str:
             w(f"    {m.name!r}: {m.slots.bits},")
     w("}")
     w("")
-    w(PY_PARAM_CLASS)
+    w("")
     w("PARAMS: dict[str, Param] = {")
     for p in s.params:
         w(f"    {p.name!r}: Param({p.id}, {p.name!r}, {p.scope!r}, {p.format.name!r}, {p.unit!r},")
@@ -1009,57 +1010,6 @@ def render_python(s: Schema) -> str:
     w("}")
     w("PARAMS_BY_ID: dict[int, Param] = {p.id: p for p in PARAMS.values()}")
     return "\n".join(o) + "\n"
-
-
-PY_PARAM_CLASS = '''
-@dataclass(frozen=True)
-class Param:
-    """A SET_PARAM / GET_PARAM parameter: raw = physical / scale (round half away from zero)."""
-
-    id: int
-    name: str
-    scope: str  # "channel" | "node"
-    format: str
-    unit: str
-    scale: float
-    min_raw: int
-    max_raw: int
-    default_raw: int
-    readonly: bool
-    enum: str | None
-    max_is: str | None  # a bound known only at run time (the node checks it too)
-    doc: str
-
-    def to_raw(self, physical: float) -> int:
-        """The raw wire value; ValueError naming the range and unit when outside it."""
-        x = float(physical)
-        if not math.isfinite(x):
-            raise ValueError(f"{self.name}: {physical!r} is not a finite number")
-        q = x / self.scale
-        raw = int(math.floor(abs(q) + 0.5)) * (1 if q >= 0 else -1)
-        if not self.min_raw <= raw <= self.max_raw:
-            unit = f" {self.unit}" if self.unit else ""
-            bound = f" (and at most the node's {self.max_is})" if self.max_is else ""
-            raise ValueError(f"{self.name} = {physical:g}{unit} is outside "
-                             f"[{self.min:g}, {self.max:g}]{unit}{bound}")
-        return raw
-
-    def to_physical(self, raw: int) -> float:
-        return raw * self.scale
-
-    @property
-    def min(self) -> float:
-        return self.to_physical(self.min_raw)
-
-    @property
-    def max(self) -> float:
-        return self.to_physical(self.max_raw)
-
-    @property
-    def default(self) -> float:
-        return self.to_physical(self.default_raw)
-
-'''
 
 
 # ------------------------------------------------------------------------------------ DBC

@@ -11,6 +11,7 @@ import math
 import re
 
 from remnant import wire
+from remnant._param import round_half_away
 from remnant.cli import CliError
 
 # units an operator may write instead of the parameter's own, with their factor to it
@@ -54,8 +55,7 @@ def number(p: wire.Param, raw: int) -> str:
         return str(int(v))
     for digits in range(1, 13):
         text = f"{v:.{digits}g}"
-        q = float(text) / p.scale
-        if int(math.floor(abs(q) + 0.5)) * (1 if q >= 0 else -1) == raw:
+        if round_half_away(float(text) / p.scale) == raw:
             return text
     return repr(v)
 

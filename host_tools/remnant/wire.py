@@ -5,9 +5,10 @@ wire numbers from here (see docs/wire-contract-spec.md for the names).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import IntEnum
+
+from remnant._param import Param  # hand-written (remnant/_param.py); here it is only data
 
 PROTOCOL_VERSION = 2
 NODE_BITS = 4
@@ -394,54 +395,6 @@ SLOT_BITS: dict[str, int] = {
     'Measurements': 32,
     'ChannelStatus': 72,
 }
-
-
-@dataclass(frozen=True)
-class Param:
-    """A SET_PARAM / GET_PARAM parameter: raw = physical / scale (round half away from zero)."""
-
-    id: int
-    name: str
-    scope: str  # "channel" | "node"
-    format: str
-    unit: str
-    scale: float
-    min_raw: int
-    max_raw: int
-    default_raw: int
-    readonly: bool
-    enum: str | None
-    max_is: str | None  # a bound known only at run time (the node checks it too)
-    doc: str
-
-    def to_raw(self, physical: float) -> int:
-        """The raw wire value; ValueError naming the range and unit when outside it."""
-        x = float(physical)
-        if not math.isfinite(x):
-            raise ValueError(f"{self.name}: {physical!r} is not a finite number")
-        q = x / self.scale
-        raw = int(math.floor(abs(q) + 0.5)) * (1 if q >= 0 else -1)
-        if not self.min_raw <= raw <= self.max_raw:
-            unit = f" {self.unit}" if self.unit else ""
-            bound = f" (and at most the node's {self.max_is})" if self.max_is else ""
-            raise ValueError(f"{self.name} = {physical:g}{unit} is outside "
-                             f"[{self.min:g}, {self.max:g}]{unit}{bound}")
-        return raw
-
-    def to_physical(self, raw: int) -> float:
-        return raw * self.scale
-
-    @property
-    def min(self) -> float:
-        return self.to_physical(self.min_raw)
-
-    @property
-    def max(self) -> float:
-        return self.to_physical(self.max_raw)
-
-    @property
-    def default(self) -> float:
-        return self.to_physical(self.default_raw)
 
 
 PARAMS: dict[str, Param] = {
