@@ -22,6 +22,14 @@ def command_modules() -> list[str]:
 class CliError(Exception):
     """An error for the user: printed as ``remnant: error: ...`` with exit code 2, no traceback."""
 
+    exit_code = 2
+
+
+class CliFailure(CliError):
+    """A runtime failure (the request was valid, carrying it out failed): exit code 1."""
+
+    exit_code = 1
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="remnant", description=__doc__.splitlines()[0])
@@ -42,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except CliError as exc:
         print(f"remnant: error: {exc}", file=sys.stderr)
-        return 2
+        return exc.exit_code
     except KeyboardInterrupt:
         return 130
 

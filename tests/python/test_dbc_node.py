@@ -57,6 +57,18 @@ def test_bad_node_is_a_clear_error(node, capsys):
     assert f"out of range 0..{wire.MAX_NODES - 1}" in capsys.readouterr().err
 
 
-def test_unwritable_output_is_a_clear_error(tmp_path, capsys):
-    assert main(["dbc", "--node", "1", "-o", str(tmp_path / "no" / "such" / "x.dbc")]) == 2
-    assert "cannot write" in capsys.readouterr().err
+def test_unwritable_output_is_a_runtime_failure(tmp_path, capsys):
+    assert main(["dbc", "--node", "1", "-o", str(tmp_path / "no" / "such" / "x.dbc")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("remnant: error: cannot write") and err.count("\n") == 1
+
+
+def test_missing_dbc_is_a_runtime_failure_not_a_traceback(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    monkeypatch.setenv("REMNANT_DBC", str(tmp_path / "gone.dbc"))
+    r = subprocess.run([sys.executable, "-m", "remnant", "dbc", "--node", "1"],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and r.stdout == ""
+    assert r.stderr == f"remnant: error: REMNANT_DBC={tmp_path / 'gone.dbc'} does not exist\n"

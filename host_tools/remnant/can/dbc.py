@@ -11,18 +11,24 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
+from remnant.cli import CliFailure
+
 DBC_NAME = "remnant.dbc"
 SOURCE_TREE_DBC = Path(__file__).resolve().parents[3] / "protocol" / DBC_NAME
 
 
+class DbcNotFound(CliFailure, FileNotFoundError):
+    """No DBC where :func:`dbc_path` looks (a CLI failure: one line, exit 1)."""
+
+
 def dbc_path() -> Path:
-    """Path of the DBC file; raises FileNotFoundError naming every place looked at."""
+    """Path of the DBC file; raises :class:`DbcNotFound` naming every place looked at."""
     env = os.environ.get("REMNANT_DBC")
     if env:
         p = Path(env)
         if p.is_file():
             return p
-        raise FileNotFoundError(f"REMNANT_DBC={env} does not exist")
+        raise DbcNotFound(f"REMNANT_DBC={env} does not exist")
     if SOURCE_TREE_DBC.is_file():
         return SOURCE_TREE_DBC
     tried = [str(SOURCE_TREE_DBC)]
@@ -33,7 +39,7 @@ def dbc_path() -> Path:
         tried.append(str(res))
     except (ModuleNotFoundError, TypeError):  # pragma: no cover - odd installs
         pass
-    raise FileNotFoundError("remnant.dbc not found (looked at: " + ", ".join(tried) + ")")
+    raise DbcNotFound("remnant.dbc not found (looked at: " + ", ".join(tried) + ")")
 
 
 @lru_cache(maxsize=4)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import sys
 
-from remnant.cli import CliError
+from remnant.cli import CliFailure
 from remnant.commands._operator import check_node
 
 NAME = "dbc"
@@ -48,6 +48,6 @@ def run(args):
         with open(args.output, "w") as f:
             f.write(text)
     except OSError as exc:
-        raise CliError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+        raise CliFailure(f"cannot write {args.output}: {exc.strerror or exc}") from None
     print(f"{args.output}: the DBC with node {args.node}'s identifiers")
     return 0
