@@ -56,6 +56,27 @@ static void want_len(const rm_can_frame_t *f, unsigned len, const char *msg, con
     }
 }
 
+/* The checks every slotted message shares: Count in its range, each used slot's channel in
+ * the node and its voltage (a fraction of A_max, raw) within +-A_max. */
+static void want_count(unsigned count, unsigned min, unsigned max, const char *msg, const char *what)
+{
+    if (count < min || count > max) {
+        fc_fail("%s Count %u [%s]", msg, count, what);
+    }
+}
+
+static void want_slot(const fc_state_t *s, const char *msg, unsigned k, uint16_t channel,
+                      const char *field, int32_t afrac, const char *what)
+{
+    if (channel >= s->channels) {
+        fc_fail("%s slot %u: channel %u of a %u-channel node [%s]", msg, k, channel, s->channels, what);
+    }
+    if (afrac > RM_AFRAC_ONE || afrac < -RM_AFRAC_ONE) {
+        fc_fail("%s slot %u channel %u: %s raw %d beyond +-A_max (2^19) [%s]", msg, k, channel, field,
+                afrac, what);
+    }
+}
+
 static void check_drive(fc_state_t *s, const rm_can_frame_t *f, const char *what,
                         void (*on_measured)(void *, uint8_t, uint16_t), void *ctx)
 {
@@ -64,9 +85,7 @@ static void check_drive(fc_state_t *s, const rm_can_frame_t *f, const char *what
     if (rm_wire_drive_segments_unpack(&d, f->data, f->len) != 0) {
         fc_fail("DriveSegments does not unpack [%s]", what);
     }
-    if (d.count < RM_WIRE_DRIVE_SEGMENTS_COUNT_MIN || d.count > RM_WIRE_DRIVE_SEGMENTS_COUNT_MAX) {
-        fc_fail("DriveSegments Count %u [%s]", d.count, what);
-    }
+    want_count(d.count, RM_WIRE_DRIVE_SEGMENTS_COUNT_MIN, RM_WIRE_DRIVE_SEGMENTS_COUNT_MAX, "DriveSegments", what);
     if (d.slew < RM_WIRE_PARAM_SLEW_MIN || !slew_known(s, d.slew)) {
         fc_fail("DriveSegments Slew %u V/ms: not a slew the core had [%s]", d.slew, what);
     }
@@ -78,14 +97,7 @@ static void check_drive(fc_state_t *s, const rm_can_frame_t *f, const char *what
             }
             continue;
         }
-        if (sl->channel >= s->channels) {
-            fc_fail("DriveSegments slot %u: channel %u of a %u-channel node [%s]", k, sl->channel,
-                    s->channels, what);
-        }
-        if (sl->voltage > RM_AFRAC_ONE || sl->voltage < -RM_AFRAC_ONE) {
-            fc_fail("DriveSegments slot %u channel %u: voltage raw %d beyond +-A_max (2^19) [%s]", k,
-                    sl->channel, sl->voltage, what);
-        }
+        want_slot(s, "DriveSegments", k, sl->channel, "voltage", sl->voltage, what);
         if (s->shutdown) {
             if (sl->voltage != 0 && s->stopped_seen) {
                 fc_fail("channel %u driven to raw %d after rm_can_stopped() said 1 [%s]", sl->channel,
@@ -114,19 +126,10 @@ static void check_status(fc_state_t *s, const rm_can_frame_t *f, const char *wha
     if (rm_wire_channel_status_unpack(&m, f->data, f->len) != 0) {
         fc_fail("ChannelStatus does not unpack [%s]", what);
     }
-    if (m.count < RM_WIRE_CHANNEL_STATUS_COUNT_MIN || m.count > RM_WIRE_CHANNEL_STATUS_COUNT_MAX) {
-        fc_fail("ChannelStatus Count %u [%s]", m.count, what);
-    }
+    want_count(m.count, RM_WIRE_CHANNEL_STATUS_COUNT_MIN, RM_WIRE_CHANNEL_STATUS_COUNT_MAX, "ChannelStatus", what);
     for (unsigned k = 0; k < m.count; k++) {
         const rm_wire_channel_status_slot_t *sl = &m.slot[k];
-        if (sl->channel >= s->channels) {
-            fc_fail("ChannelStatus slot %u: channel %u of a %u-channel node [%s]", k, sl->channel,
-                    s->channels, what);
-        }
-        if (sl->amplitude > RM_AFRAC_ONE || sl->amplitude < -RM_AFRAC_ONE) {
-            fc_fail("ChannelStatus channel %u: amplitude raw %d beyond +-A_max [%s]", sl->channel,
-                    sl->amplitude, what);
-        }
+        want_slot(s, "ChannelStatus", k, sl->channel, "amplitude", sl->amplitude, what);
         if (sl->state > RM_WIRE_CHANNEL_STATE_MAX || sl->stop_reason > RM_WIRE_STOP_REASON_MAX ||
             sl->law > RM_WIRE_LAW_MAX) {
             fc_fail("ChannelStatus channel %u: state %u / stop reason %u / law %u outside the enums [%s]",

@@ -31,33 +31,13 @@
 #include <string.h>
 
 #include "frame_check.h"
+#include "fuzz_input.h"
 #include "remnant/can/glue.h"
 #include "remnant_wire.h"
 
 #define MAX_CHANNELS_FUZZ 24U
 #define PENDING_MAX 256U
 #define DRAIN_MAX 512 /* frames per drain: more means the node never stops sending */
-
-typedef struct input {
-    const uint8_t *p;
-    size_t n;
-} input_t;
-
-static uint8_t take(input_t *in)
-{
-    if (in->n == 0U) {
-        return 0U;
-    }
-    in->n--;
-    return *in->p++;
-}
-
-static void take_n(input_t *in, uint8_t *out, size_t n)
-{
-    for (size_t k = 0; k < n; k++) {
-        out[k] = take(in);
-    }
-}
 
 typedef struct pending {
     uint8_t seq;
@@ -198,11 +178,8 @@ static void plant_answer(harness_t *h, input_t *in, int automatic)
             fc_fail("harness: Measurements do not pack");
         }
         /* the answer may make the node send more measured segments: they join the list */
-        trace_frame(h, "rx", rm_can_id(RM_WIRE_MEASUREMENTS_BASE, h->fc.node), d, sizeof d);
-        (void)rm_can_handle_frame(&h->glue, &h->core, h->now,
-                                  rm_can_id(RM_WIRE_MEASUREMENTS_BASE, h->fc.node), d, sizeof d);
-        note_core(h);
-        (void)drain(h, automatic ? "auto plant" : "plant answer");
+        deliver(h, rm_can_id(RM_WIRE_MEASUREMENTS_BASE, h->fc.node), d, sizeof d,
+                automatic ? "auto plant" : "plant answer");
     }
     /* answered: drop them (those added while answering stay) */
     memmove(h->pend, h->pend + k, (h->npend - k) * sizeof h->pend[0]);
@@ -228,7 +205,7 @@ static void run_for(harness_t *h, uint32_t us)
     (void)drain(h, "run");
 }
 
-static int setup(harness_t *h, input_t *in)
+static void setup(harness_t *h, input_t *in)
 {
     uint8_t c[7];
     take_n(in, c, sizeof c);
@@ -259,7 +236,6 @@ static int setup(harness_t *h, input_t *in)
     h->auto_plant = 0;
     h->lost_pending = 0;
     note_core(h);
-    return 0;
 }
 
 /* After a shutdown: the node must get to rm_can_stopped() (every channel at 0 V, nothing left)
@@ -293,7 +269,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     }
     trace = getenv("FUZZ_GLUE_TRACE") != NULL;
-    (void)setup(h, &in);
+    setup(h, &in);
     (void)drain(h, "start-up");
     while (in.n > 0U) {
         const uint8_t op = take(&in);
@@ -318,7 +294,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             break;
         case 3: plant_answer(h, &in, 0); break;
         case 4: {
-            const uint32_t id = (uint32_t)(take(&in) | (take(&in) << 8)) & 0x7FFU;
+            const uint32_t id = take16(&in) & 0x7FFU;
             const uint8_t len = (uint8_t)(take(&in) % (RM_CAN_MAX_DLEN + 1U));
             take_n(&in, d, len);
             deliver(h, id, d, len, "raw frame");
@@ -333,7 +309,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             note_core(h);
             (void)drain(h, "shutdown");
             break;
-        case 6: run_for(h, (uint32_t)(take(&in) | (take(&in) << 8)) * 1024U); break;
+        case 6: run_for(h, (uint32_t)take16(&in) * 1024U); break;
         default: h->auto_plant = !h->auto_plant; break;
         }
         if (h->auto_plant && h->npend > 0U) {

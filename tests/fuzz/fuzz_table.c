@@ -19,35 +19,13 @@
 #include <string.h>
 
 #include "frame_check.h"
+#include "fuzz_input.h"
 #include "remnant/core.h"
 #include "remnant/table.h"
 
 #define BLOB_MAX (RM_TABLE_BLOB_BYTES + 64U)
 
 static _Alignas(8) uint8_t buf[BLOB_MAX + 8U];
-
-typedef struct input {
-    const uint8_t *p;
-    size_t n;
-} input_t;
-
-static uint8_t take(input_t *in)
-{
-    if (in->n == 0U) {
-        return 0U;
-    }
-    in->n--;
-    return *in->p++;
-}
-
-static uint32_t take32(input_t *in)
-{
-    uint32_t v = 0;
-    for (unsigned k = 0; k < 4U; k++) {
-        v |= (uint32_t)take(in) << (8U * k);
-    }
-    return v;
-}
 
 static uint16_t rd16(const uint8_t *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
 static uint32_t rd32(const uint8_t *p)
@@ -204,7 +182,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         rm_table_put_header(b, a_max, gain, offset);
         const unsigned edits = take(&in);
         for (unsigned k = 0; k < edits && in.n > 0U; k++) {
-            const unsigned e = (unsigned)(take(&in) | (take(&in) << 8)) % RM_TABLE_ENTRIES;
+            const unsigned e = take16(&in) % RM_TABLE_ENTRIES;
             const uint32_t v = take32(&in);
             memcpy(b + RM_TABLE_HEADER_SIZE + 4U * e, &v, 4);
         }
