@@ -32,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from remnant.can.codec import Protocol
-from remnant.wire import BASE_MASK, NODE_MASK
 
 HERE = Path(__file__).resolve().parent
 
@@ -82,14 +81,16 @@ def covered_mask(lay) -> int:
 
 
 def check(proto: Protocol, masks: dict, can_id: int, data: bytes) -> None:
-    m = proto._by_base.get(can_id & BASE_MASK)
+    name = proto.name_of(can_id)
+    m = proto.message(name) if name is not None else None
     expect_none = m is None or len(data) != m.length
+    node = proto.split_id(can_id)[1]
     for kw in ({}, {"scaling": False}, {"decode_choices": True}):
         d = proto.decode(can_id, data, **kw)
         if expect_none:
             assert d is None, f"decode{kw} gave {d!r}, documented None"
         else:
-            assert d is not None and d.name == m.name and d.node == can_id & NODE_MASK, f"decode{kw}: {d!r}"
+            assert d is not None and d.name == m.name and d.node == node, f"decode{kw}: {d!r}"
     if m is None:
         return
     lay = proto.fast(m.name)

@@ -37,12 +37,14 @@ def rec(op: int, payload: bytes = b"", dt: int = 8) -> bytes:
     return bytes([op, dt]) + payload
 
 
-def command(opcode, seq, first=0, count=0, law=0, param=0, value=0) -> bytes:
-    return rec(OP_COMMAND, struct.pack("<BBHHBBi", int(opcode), seq, first, count, law, int(param), value))
-
-
 def fast(name):
     return protocol().fast(name)
+
+
+def command(opcode, seq, first=0, count=0, law=0, param=0, value=0) -> bytes:
+    return rec(OP_COMMAND, fast("NodeCommand").pack(
+        {"Opcode": int(opcode), "Seq": seq, "ChannelFirst": first, "ChannelCount": count,
+         "Law": int(law), "ParamId": int(param), "Value": value}))
 
 
 def targets(seq, pairs) -> bytes:
