@@ -793,6 +793,20 @@ def _c_get(f: Field, lhs: str, at: str) -> str:
     return f"{lhs} = {get};"
 
 
+def _c_each_field(w, m: Message, emit, struct: str):
+    """One ``emit(field, member, bit offset)`` statement per field of ``m``, the slot fields in a
+    loop over the slots (pack and unpack differ only in ``emit`` and the struct pointer)."""
+    for f in m.fields:
+        w(f"    {emit(f, f'{struct}->{camel_to_snake(f.name)}', f'{f.start}u')}")
+    sl = m.slots
+    if sl:
+        w(f"    for (unsigned k = 0u; k < RM_WIRE_{upper_snake(m.name)}_SLOTS; k++) {{")
+        w(f"        unsigned at = {sl.start}u + {sl.bits}u * k;")
+        for f in sl.fields:
+            w(f"        {emit(f, f'{struct}->slot[k].{camel_to_snake(f.name)}', f'at + {f.start - sl.start}u')}")
+        w("    }")
+
+
 def _c_source(s: Schema) -> str:
     o = []
     w = o.append
@@ -833,14 +847,7 @@ def _c_source(s: Schema) -> str:
             w("        }")
             w("    }")
         w(f"    memset(dst, 0, RM_WIRE_{u}_LENGTH);")
-        for f in m.fields:
-            w(f"    {_c_put(f, 'src->' + camel_to_snake(f.name), f'{f.start}u')}")
-        if sl:
-            w(f"    for (unsigned k = 0u; k < RM_WIRE_{u}_SLOTS; k++) {{")
-            w(f"        unsigned at = {sl.start}u + {sl.bits}u * k;")
-            for f in sl.fields:
-                w(f"        {_c_put(f, 'src->slot[k].' + camel_to_snake(f.name), f'at + {f.start - sl.start}u')}")
-            w("    }")
+        _c_each_field(w, m, _c_put, "src")
         w(f"    return RM_WIRE_{u}_LENGTH;")
         w("}")
         w("")
@@ -849,14 +856,7 @@ def _c_source(s: Schema) -> str:
         w(f"    if (dst == NULL || src == NULL || size != RM_WIRE_{u}_LENGTH) {{")
         w("        return RM_WIRE_E_SIZE;")
         w("    }")
-        for f in m.fields:
-            w(f"    {_c_get(f, 'dst->' + camel_to_snake(f.name), f'{f.start}u')}")
-        if sl:
-            w(f"    for (unsigned k = 0u; k < RM_WIRE_{u}_SLOTS; k++) {{")
-            w(f"        unsigned at = {sl.start}u + {sl.bits}u * k;")
-            for f in sl.fields:
-                w(f"        {_c_get(f, 'dst->slot[k].' + camel_to_snake(f.name), f'at + {f.start - sl.start}u')}")
-            w("    }")
+        _c_each_field(w, m, _c_get, "dst")
         w("    return 0;")
         w("}")
         w("")
@@ -884,6 +884,14 @@ def c_string(text: str) -> str:
 # ------------------------------------------------------------------------------- Python
 def py_float(x: Fraction) -> str:
     return repr(float(x))
+
+
+def py_dict(w, decl: str, items):
+    """A one-line-per-entry dict literal ``decl = {key: value, ...}``."""
+    w(f"{decl} = {{")
+    for key, value in items:
+        w(f"    {key}: {value},")
+    w("}")
 
 
 def render_python(s: Schema) -> str:
@@ -953,19 +961,11 @@ def render_python(s: Schema) -> str:
         w(f"    {upper_snake(m.name)} = 0x{m.base:03X}")
     w("")
     w("")
-    w("MESSAGE_NAMES: dict[Message, str] = {")
-    for m in s.messages:
-        w(f"    Message.{upper_snake(m.name)}: {m.name!r},")
-    w("}")
-    w("LENGTHS: dict[str, int] = {")
-    for m in s.messages:
-        w(f"    {m.name!r}: {m.length},")
-    w("}")
-    w("SLOTS: dict[str, int] = {")
-    for m in s.messages:
-        if m.slots:
-            w(f"    {m.name!r}: {m.slots.count},")
-    w("}")
+    py_dict(w, "MESSAGE_NAMES: dict[Message, str]",
+            ((f"Message.{upper_snake(m.name)}", repr(m.name)) for m in s.messages))
+    py_dict(w, "LENGTHS: dict[str, int]", ((repr(m.name), m.length) for m in s.messages))
+    py_dict(w, "SLOTS: dict[str, int]",
+            ((repr(m.name), m.slots.count) for m in s.messages if m.slots))
     w("")
     w("")
     w("@dataclass(frozen=True)")
@@ -994,11 +994,8 @@ def render_python(s: Schema) -> str:
               f"{py_float(f.scale)}, {f.unit!r}, {f.min}, {f.max}, {f.enum!r}, {slot}),")
         w("    },")
     w("}")
-    w("SLOT_BITS: dict[str, int] = {")
-    for m in s.messages:
-        if m.slots:
-            w(f"    {m.name!r}: {m.slots.bits},")
-    w("}")
+    py_dict(w, "SLOT_BITS: dict[str, int]",
+            ((repr(m.name), m.slots.bits) for m in s.messages if m.slots))
     w("")
     w("")
     w("PARAMS: dict[str, Param] = {")
