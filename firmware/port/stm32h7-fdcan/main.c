@@ -1,7 +1,8 @@
-/* STM32H7 FDCAN port: the main loop. It is the template's (firmware/port/template), plus the
- * local amplifiers and sensors (PORT_HAS_AMPLIFIERS): each DriveSegments frame the glue hands
- * out is applied to the DACs as well as sent, and the measured segments are answered, once
- * their ramps have ended, with a Measurements frame into rm_can_handle_frame. */
+/* STM32H7 FDCAN port: the main loop. It is the template's (firmware/port/template: passes of
+ * rm_port_service), plus the local amplifiers and sensors (PORT_HAS_AMPLIFIERS): each
+ * DriveSegments frame the glue hands out is applied to the DACs as well as sent (on_take), and
+ * the measured segments are answered, once their ramps have ended, with a Measurements frame
+ * into rm_can_handle_frame (local_rx). */
 #include <stddef.h>
 #include <stdint.h>
 
@@ -69,12 +70,23 @@ static int start(void)
     return rm_port_can_open(ids, rm_can_rx_ids(&g_glue, ids, sizeof ids / sizeof ids[0]));
 }
 
+/* The local sensors' Measurements, with this node's identifier. */
+static int local_rx(uint32_t now_us, rm_can_frame_t *frame)
+{
+    if (port_local_measurements(now_us, frame) != 1) {
+        return 0;
+    }
+    frame->id = rm_can_id(frame->id, PORT_NODE);
+    return 1;
+}
+
 int main(void)
 {
-    rm_can_frame_t tx;
-    int have_tx = 0; /* a frame taken from the glue and not yet sent */
-    int stopping = 0;
-    uint32_t stop_at = 0;
+    static rm_port_service_t loop = {.core = &g_core,
+                                     .glue = &g_glue,
+                                     .stop_grace_us = PORT_STOP_GRACE_US,
+                                     .local_rx = local_rx,
+                                     .on_take = port_local_drive}; /* the DACs follow each frame */
 
     port_init();
     if (start() != 0) {
@@ -86,47 +98,16 @@ int main(void)
     port_hw_hv_enable(PORT_HAS_AMPLIFIERS);
     for (;;) {
         const uint32_t now = rm_port_now_us();
-        rm_can_frame_t rx;
-
-        if (!stopping && rm_port_stop_requested()) {
-            (void)rm_can_shutdown(&g_glue, &g_core, now);
-            stopping = 1;
-            stop_at = now;
-        }
-        rm_can_note_dropped(&g_glue, rm_port_rx_lost());
-        while (rm_can_rx_ready(&g_glue) && port_local_measurements(now, &rx) == 1) {
-            (void)rm_can_handle_frame(&g_glue, &g_core, now, rm_can_id(rx.id, PORT_NODE), rx.data, rx.len);
-        }
-        while (rm_can_rx_ready(&g_glue) && rm_port_can_receive(&rx) == 1) {
-            (void)rm_can_handle_frame(&g_glue, &g_core, now, rx.id, rx.data, rx.len);
-        }
-        for (;;) {
-            if (!have_tx) {
-                if (rm_can_poll_tx(&g_glue, &g_core, now, &tx) != 1) {
-                    break;
-                }
-                port_local_drive(&tx, now); /* the DACs follow the frame as it is taken */
-            }
-            have_tx = 1;
-            const int r = rm_port_can_send(&tx);
-            if (r == RM_PORT_BUSY) {
-                break; /* keep it: nothing more is taken from the core until it is sent */
-            }
-            if (r < 0) {
-                rm_can_note_dropped(&g_glue, 1U);
-            }
-            have_tx = 0;
-        }
-        if (stopping && !have_tx && rm_can_stopped(&g_glue)) {
+        const int r = rm_port_service(&loop, now);
+        if (r == RM_PORT_STOPPED) {
             port_hw_hv_enable(0); /* every channel is at 0 V */
             for (;;) {
                 port_hw_wait_for_interrupt();
             }
         }
-        if (stopping && (uint32_t)(now - stop_at) > PORT_STOP_GRACE_US) {
+        if (r == RM_PORT_STOP_LATE) {
             port_hw_hv_enable(0); /* the ramp-down did not finish: cut the HV supply */
         }
-        const uint32_t due = rm_core_next_due(&g_core, now);
-        rm_port_sleep_us(due < RM_PORT_MAX_POLL_US ? due : RM_PORT_MAX_POLL_US);
+        rm_port_sleep_us(rm_port_service_idle_us(&loop, now));
     }
 }

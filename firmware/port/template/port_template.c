@@ -136,50 +136,20 @@ static int start(rm_table_t *table)
 int main(void)
 {
     static rm_table_t table; /* the core keeps a pointer to it */
-    rm_can_frame_t tx;
-    int have_tx = 0;  /* a frame taken from the glue and not yet sent */
-    int stopping = 0;
-    uint32_t stop_at = 0;
+    static rm_port_service_t loop = {.core = &g_core, .glue = &g_glue, .stop_grace_us = PORT_STOP_GRACE_US};
 
     if (start(&table) != 0) {
         return 1; /* FILL IN: signal the fault (LED, error register) and keep the HV off */
     }
     for (;;) {
         const uint32_t now = rm_port_now_us();
-        rm_can_frame_t rx;
-
-        if (!stopping && rm_port_stop_requested()) {
-            (void)rm_can_shutdown(&g_glue, &g_core, now);
-            stopping = 1;
-            stop_at = now;
-        }
-        rm_can_note_dropped(&g_glue, rm_port_rx_lost());
-        /* receive while the glue has room for the answers (else send first) */
-        while (rm_can_rx_ready(&g_glue) && rm_port_can_receive(&rx) == 1) {
-            (void)rm_can_handle_frame(&g_glue, &g_core, now, rx.id, rx.data, rx.len);
-        }
-        /* send until the glue has nothing more or the controller is full */
-        for (;;) {
-            if (!have_tx && rm_can_poll_tx(&g_glue, &g_core, now, &tx) != 1) {
-                break;
-            }
-            have_tx = 1;
-            const int r = rm_port_can_send(&tx);
-            if (r == RM_PORT_BUSY) {
-                break; /* keep it: nothing is taken from the core until it is sent */
-            }
-            if (r < 0) {
-                rm_can_note_dropped(&g_glue, 1U);
-            }
-            have_tx = 0;
-        }
-        if (stopping && !have_tx && rm_can_stopped(&g_glue)) {
+        const int r = rm_port_service(&loop, now);
+        if (r == RM_PORT_STOPPED) {
             return 0; /* FILL IN: switch the amplifiers off; every channel is at 0 V */
         }
-        if (stopping && (uint32_t)(now - stop_at) > PORT_STOP_GRACE_US) {
+        if (r == RM_PORT_STOP_LATE) {
             return 1; /* FILL IN: the ramp-down did not finish: cut the HV supply */
         }
-        const uint32_t due = rm_core_next_due(&g_core, now);
-        rm_port_sleep_us(due < RM_PORT_MAX_POLL_US ? due : RM_PORT_MAX_POLL_US);
+        rm_port_sleep_us(rm_port_service_idle_us(&loop, now));
     }
 }

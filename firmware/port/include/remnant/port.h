@@ -46,6 +46,12 @@
  *    for everything that frame can produce; when it says 0, leave frames in the port's queue
  *    (or the controller's FIFO) and send first.
  *
+ * ---- The main loop
+ *  rm_port_service() (firmware/port/service.c, below) is one pass of it, written once on the
+ *  rm_port_* functions: a bare-metal or RTOS port calls it, then rm_port_sleep_us(
+ *  rm_port_service_idle_us()), and acts on what it returns. A port with an event loop of its
+ *  own (firmware/port/linux: epoll) follows the rules above in its own form.
+ *
  * ---- Start and stop
  *  rm_core_init (with the table), rm_can_glue_init (node 0..RM_CAN_MAX_NODE), rm_can_rx_ids ->
  *  filters, then the main loop. To stop (a shutdown request, loss of power warning):
@@ -115,6 +121,45 @@ int rm_port_stop_requested(void);
 
 /* Wait for an event (a received frame, the transmitter's room) or until now + us. */
 void rm_port_sleep_us(uint32_t us);
+
+/* ---- What a port may call (firmware/port/service.c: compile it with the port) */
+
+/* rm_port_service results */
+#define RM_PORT_RUNNING 0
+#define RM_PORT_STOPPED 1   /* shut down: every channel at 0 V, nothing left to send */
+#define RM_PORT_STOP_LATE 2 /* the ramp-down took longer than stop_grace_us */
+
+/* The main loop's state; the port fills in the first five fields, the rest starts at 0
+ * (static storage or a designated initialiser). */
+typedef struct rm_port_service {
+    rm_core_t *core;
+    rm_can_glue_t *glue;
+    uint32_t stop_grace_us; /* after rm_can_shutdown: RM_PORT_STOP_LATE once this has passed */
+    /* Optional (NULL: none). Frames made on the node itself (local sensors' Measurements, with
+     * the node's identifier), handled like received ones: 1 with *frame filled, 0 if none. */
+    int (*local_rx)(uint32_t now_us, rm_can_frame_t *frame);
+    /* Optional (NULL: none). Sees every frame as it is taken from the glue, once, before it
+     * is sent (local amplifiers apply their DriveSegments here). */
+    void (*on_take)(const rm_can_frame_t *frame, uint32_t now_us);
+    rm_can_frame_t tx; /* taken from the glue, not yet sent (have_tx) */
+    int have_tx;
+    int stopping;
+    uint32_t stop_at;
+} rm_port_service_t;
+
+/* One pass of the main loop at now_us (rm_port_now_us()): a stop request
+ * (rm_port_stop_requested) -> rm_can_shutdown once; rm_port_rx_lost -> rm_can_note_dropped;
+ * local_rx, then rm_port_can_receive, into rm_can_handle_frame while rm_can_rx_ready; then
+ * rm_can_poll_tx -> on_take -> rm_port_can_send until the glue has nothing more or
+ * RM_PORT_BUSY (the frame is kept for the next pass; a negative result is counted with
+ * rm_can_note_dropped). RM_PORT_RUNNING; RM_PORT_STOPPED after the shutdown once
+ * rm_can_stopped and the last frame is sent (switch the amplifiers off); RM_PORT_STOP_LATE
+ * while it has not stopped stop_grace_us after the request (cut the HV supply). */
+int rm_port_service(rm_port_service_t *s, uint32_t now_us);
+
+/* How long the port may sleep after a pass: until the next drive segment is due
+ * (rm_core_next_due), at most RM_PORT_MAX_POLL_US. */
+uint32_t rm_port_service_idle_us(const rm_port_service_t *s, uint32_t now_us);
 
 #ifdef __cplusplus
 }
