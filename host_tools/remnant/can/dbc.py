@@ -1,8 +1,9 @@
 """Where the CAN contract (``remnant.dbc``) is found: the one place that knows.
 
-Order: ``$REMNANT_DBC`` (a path, for experiments), ``<repo>/protocol/remnant.dbc`` when running
-from a source tree (an editable install's package copy is only as new as the last install), then
-the copy installed in the package (``remnant/remnant.dbc``, via importlib.resources).
+Order: ``$REMNANT_DBC`` (a path, for experiments), ``<repo>/protocol/remnant.dbc`` when this
+package is the source tree's ``host_tools/remnant`` (an editable install's package copy is only as
+new as the last install), then the copy installed in the package (``remnant/remnant.dbc``, via
+importlib.resources: the only one a wheel has).
 """
 from __future__ import annotations
 
@@ -14,7 +15,11 @@ from pathlib import Path
 from remnant.cli import CliFailure
 
 DBC_NAME = "remnant.dbc"
-SOURCE_TREE_DBC = Path(__file__).resolve().parents[3] / "protocol" / DBC_NAME
+_PACKAGE = Path(__file__).resolve().parents[1]
+# only when this package is the source tree's host_tools/remnant (editable install, PYTHONPATH);
+# an installed wheel has no source tree and reads its own copy
+SOURCE_TREE_DBC = (_PACKAGE.parents[1] / "protocol" / DBC_NAME
+                   if _PACKAGE.parent.name == "host_tools" else None)
 
 
 class DbcNotFound(CliFailure, FileNotFoundError):
@@ -29,9 +34,11 @@ def dbc_path() -> Path:
         if p.is_file():
             return p
         raise DbcNotFound(f"REMNANT_DBC={env} does not exist")
-    if SOURCE_TREE_DBC.is_file():
-        return SOURCE_TREE_DBC
-    tried = [str(SOURCE_TREE_DBC)]
+    tried = []
+    if SOURCE_TREE_DBC is not None:
+        if SOURCE_TREE_DBC.is_file():
+            return SOURCE_TREE_DBC
+        tried.append(str(SOURCE_TREE_DBC))
     try:
         res = resources.files("remnant").joinpath(DBC_NAME)
         if res.is_file():
