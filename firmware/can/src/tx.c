@@ -26,12 +26,11 @@ static uint16_t sat16(uint32_t v) { return v > 0xFFFFU ? (uint16_t)0xFFFFU : (ui
 /* The node's A_max (Q20.11): the scale of every drive voltage on the wire. */
 static int32_t node_a_max(const rm_core_t *core) { return core->a_max; }
 
-/* A voltage (Q20.11) as the wire's fraction of A_max, never beyond +-A_max. */
-static int32_t to_afrac(int32_t v, int32_t a_max)
-{
-    const int32_t f = rm_afrac_from_volt(rm_clamp32(v, -a_max, a_max), a_max);
-    return rm_clamp32(f, RM_WIRE_DRIVE_SEGMENTS_VOLTAGE_MIN, RM_WIRE_DRIVE_SEGMENTS_VOLTAGE_MAX);
-}
+/* Voltages go on the wire as rm_afrac_from_volt, which saturates to +-A_max: the fields' ranges. */
+_Static_assert(RM_WIRE_DRIVE_SEGMENTS_VOLTAGE_MIN == -RM_AFRAC_ONE &&
+               RM_WIRE_DRIVE_SEGMENTS_VOLTAGE_MAX == RM_AFRAC_ONE &&
+               RM_WIRE_CHANNEL_STATUS_AMPLITUDE_MIN == -RM_AFRAC_ONE &&
+               RM_WIRE_CHANNEL_STATUS_AMPLITUDE_MAX == RM_AFRAC_ONE, "A_max fractions fill the fields");
 
 /* Packs a built message into out; a value the wire cannot carry (a bug) is reported instead
  * of being sent truncated. */
@@ -242,10 +241,14 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
             (void)rm_can_q_error(g, -RM_ERR_BAD_CHANNEL, s->channel, 0U);
             continue; /* never drive a channel that does not exist */
         }
+        if (s->voltage < -a_max || s->voltage > a_max) {
+            /* the core clamps every segment (rm_sched_emit): a bug, reported; sent saturated */
+            (void)rm_can_q_error(g, -RM_ERR_OVERFLOW, s->channel, (uint32_t)s->voltage);
+        }
         const int32_t v = rm_clamp32(s->voltage, -a_max, a_max);
         d.slot[n].channel = s->channel;
         d.slot[n].measure = s->measure != 0U ? 1U : 0U;
-        d.slot[n].voltage = to_afrac(v, a_max);
+        d.slot[n].voltage = rm_afrac_from_volt(v, a_max);
         g->v_last[s->channel] = v;
         n++;
     }
@@ -294,7 +297,7 @@ static int build_status(rm_can_glue_t *g, rm_core_t *core, rm_can_frame_t *out)
         m.slot[i].stop_reason = st[i].stop_reason;
         m.slot[i].law = st[i].law;
         m.slot[i].iteration = st[i].iteration;
-        m.slot[i].amplitude = to_afrac(st[i].amplitude, a_max);
+        m.slot[i].amplitude = rm_afrac_from_volt(st[i].amplitude, a_max);
         m.slot[i].error = rm_clamp32(st[i].error, RM_WIRE_CHANNEL_STATUS_ERROR_MIN,
                                      RM_WIRE_CHANNEL_STATUS_ERROR_MAX);
     }
