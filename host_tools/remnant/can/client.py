@@ -130,7 +130,12 @@ class NodeClient:
         """SET_PARAM ``name`` = ``value`` (physical, the parameter's unit) on the channel range
         (channel scope) or the node; :class:`CliError` naming the range when out of it."""
         p = params.lookup(name)
-        raw = params.to_raw(p, value)
+        return self.set_param_raw(node, p, params.to_raw(p, value), channel_first=channel_first,
+                                  channel_count=channel_count, timeout=timeout)
+
+    def set_param_raw(self, node: int, p, raw: int, *, channel_first: int = 0,
+                      channel_count: int = 0, timeout: float | None = None) -> Ack:
+        """SET_PARAM of the :class:`~remnant.wire.Param` ``p`` to ``raw`` (checked by the caller)."""
         return self.command(node, "SET_PARAM", channel_first=channel_first,
                             channel_count=channel_count, param_id=p.id, value=raw,
                             timeout=timeout, what=f"SET_PARAM {p.name}")

@@ -61,8 +61,7 @@ def run(args):
                             law=LAWS[args.law])
             print(f"node {args.node}: law {args.law} ({ack.detail} channels)")
         for p, raw in settings:
-            ack = c.command(args.node, "SET_PARAM", channel_first=first, channel_count=count,
-                            param_id=p.id, value=raw, what=f"SET_PARAM {p.name}")
+            ack = c.set_param_raw(args.node, p, raw, channel_first=first, channel_count=count)
             where = f"{ack.detail} channels" if p.scope == "channel" else "node"
             print(f"node {args.node}: {p.name} = {params.show(p, raw)} ({where})")
     return 0
