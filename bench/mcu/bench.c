@@ -5,10 +5,10 @@
  * only the node's calls (rm_can_handle_frame, rm_can_poll_tx) are timed, not the plant.
  * Also the idle cost: one poll of a node whose channels all hold. Printed as key value lines. */
 #include <stdint.h>
-#include <string.h>
 
 #include "remnant/can/glue.h"
 #include "remnant/remnant_core.h"
+#include "toy_plant.h"
 #include "vec_out.h"
 
 #define TIMER0_CTRL (*(volatile uint32_t *)0x40000000U)
@@ -20,11 +20,12 @@
 
 static rm_core_t g_core;
 static rm_can_glue_t g_glue;
-static rm_model_t g_plant[RM_MAX_CHANNELS];
+static rm_model_t g_model[RM_MAX_CHANNELS];
+static toy_plant_t g_plant = {.model = g_model, .channels = RM_MAX_CHANNELS};
 static rm_table_t g_table;
 static _Alignas(4) uint8_t g_blob[RM_TABLE_BLOB_BYTES];
 static uint64_t g_ticks; /* timer ticks spent in the node */
-static uint32_t g_measured, g_now;
+static uint32_t g_now;
 
 static uint32_t ticks(void) { return TIMER0_VALUE; } /* counts down */
 
@@ -37,25 +38,8 @@ static void node_rx(uint32_t base, const uint8_t *data, uint8_t len)
 
 static void plant(const rm_can_frame_t *f)
 {
-    rm_wire_drive_segments_t d;
-    rm_wire_measurements_t m;
     uint8_t buf[RM_WIRE_MEASUREMENTS_LENGTH];
-    if (rm_wire_drive_segments_unpack(&d, f->data, f->len) != 0) {
-        return;
-    }
-    memset(&m, 0, sizeof m);
-    m.seq = d.seq;
-    for (unsigned k = 0; k < d.count; k++) {
-        const uint16_t c = d.slot[k].channel;
-        (void)rm_model_apply(&g_plant[c], rm_volt_from_afrac(d.slot[k].voltage, g_table.a_max));
-        if (d.slot[k].measure) {
-            m.slot[m.count].channel = c;
-            m.slot[m.count].remnant = rm_model_output(&g_plant[c]);
-            m.count++;
-        }
-    }
-    if (m.count > 0U && rm_wire_measurements_pack(buf, sizeof buf, &m) > 0) {
-        g_measured += m.count;
+    if (toy_plant_frame(&g_plant, f, buf) == 1) {
         node_rx(RM_WIRE_MEASUREMENTS_BASE, buf, sizeof buf);
     }
 }
@@ -87,6 +71,7 @@ int main(void)
     TIMER0_VALUE = 0xFFFFFFFFU;
     TIMER0_CTRL = 1U;
     (void)rm_table_build_uniform(g_blob, sizeof g_blob, 400 * RM_VOLT_ONE, &g_table);
+    g_plant.a_max = g_table.a_max;
     rm_core_config_default(&cfg);
     cfg.table = &g_table;
     cfg.channels = RM_MAX_CHANNELS;
@@ -95,7 +80,7 @@ int main(void)
         return 1;
     }
     for (unsigned c = 0; c < RM_MAX_CHANNELS; c++) {
-        (void)rm_model_init(&g_plant[c], &g_table, 65536 - 3000 + (int32_t)(c % 64U) * 100, 0);
+        (void)rm_model_init(&g_model[c], &g_table, 65536 - 3000 + (int32_t)(c % 64U) * 100, 0);
     }
     const rm_wire_node_command_t tgt = {.opcode = RM_OP_SET_TARGET_ALL, .seq = 1, .value = 300000};
     const rm_wire_node_command_t go = {.opcode = RM_OP_START, .seq = 2};
@@ -113,10 +98,10 @@ int main(void)
     }
     const uint64_t busy = g_ticks * INSNS_PER_TICK;
     vec_int("bench.channels", RM_MAX_CHANNELS);
-    vec_int("bench.measurements", g_measured);
+    vec_int("bench.measurements", g_plant.measured);
     vec_int("bench.holding", sum.holding);
     vec_int("bench.node_insns", (int64_t)busy);
-    vec_int("bench.insns_per_channel_iteration", g_measured ? (int64_t)(busy / g_measured) : -1);
+    vec_int("bench.insns_per_channel_iteration", g_plant.measured ? (int64_t)(busy / g_plant.measured) : -1);
     /* idle: every channel holds; one poll per 1 ms tick (heartbeat excluded: between beats) */
     g_ticks = 0;
     const unsigned idle_polls = 50;

@@ -45,6 +45,9 @@ endforeach()
 add_library(rm_vec_out STATIC vec_out.c)
 target_include_directories(rm_vec_out PUBLIC ${CMAKE_CURRENT_LIST_DIR})
 target_compile_options(rm_vec_out PRIVATE ${RM_MCU_WARNINGS})
+# The toy plant of the vector and bench programs: compiled into each (it needs their
+# RM_MAX_CHANNELS, from rm_fw_<N>).
+set(RM_TOY_PLANT ${CMAKE_CURRENT_LIST_DIR}/toy_plant.c)
 
 if(CMAKE_CROSSCOMPILING)
   # Images for the emulated mps2 board: semihosting start-up, no newlib start files (and no
@@ -58,13 +61,13 @@ if(CMAKE_CROSSCOMPILING)
     target_link_options(${name} PRIVATE -nostartfiles -T${RM_MPS2_LD} -Wl,-Map=${name}.map
                         --specs=nosys.specs)
   endfunction()
-  rm_mps2_image(vectors vectors.c)
+  rm_mps2_image(vectors vectors.c ${RM_TOY_PLANT})
   target_link_libraries(vectors PRIVATE rm_fw_${RM_MCU_VECTOR_CHANNELS} rm_vec_out)
   # The negative control of check_nofp: an image that does use floating point.
   rm_mps2_image(fp_probe fp_probe.c)
   target_link_libraries(fp_probe PRIVATE rm_vec_out)
 else()
-  add_executable(vectors vectors.c vec_out_host.c)
+  add_executable(vectors vectors.c vec_out_host.c ${RM_TOY_PLANT})
   target_link_libraries(vectors PRIVATE rm_fw_${RM_MCU_VECTOR_CHANNELS} rm_vec_out)
   target_compile_options(vectors PRIVATE ${RM_MCU_WARNINGS})
 endif()

@@ -14,6 +14,7 @@
 #include "remnant/can/glue.h"
 #include "remnant/remnant_core.h"
 #include "remnant_wire.h"
+#include "toy_plant.h"
 #include "vec_out.h"
 
 #define VOLT(v) ((int32_t)(v) * RM_VOLT_ONE)
@@ -292,10 +293,10 @@ static void codec_vectors(void)
 typedef struct run {
     rm_core_t core;
     rm_can_glue_t glue;
-    rm_model_t plant[RUN_CHANNELS]; /* the toy plant: one model per channel, its own gain */
+    rm_model_t model[RUN_CHANNELS]; /* the toy plant: one model per channel, its own gain */
+    toy_plant_t plant;
     uint32_t now;
     uint32_t frames, crc;
-    uint32_t segments, measured;
 } run_t;
 
 static run_t g_run; /* static: the core is large for the emulated board's stack */
@@ -309,27 +310,12 @@ static void run_rx(run_t *x, uint32_t base, const uint8_t *data, uint8_t len)
 /* The plant: applies each segment to its channel's model; answers measured ones. */
 static void plant_frame(run_t *x, const rm_can_frame_t *f)
 {
-    rm_wire_drive_segments_t d;
-    rm_wire_measurements_t m;
     uint8_t buf[RM_WIRE_MEASUREMENTS_LENGTH];
-    memset(&m, 0, sizeof m);
-    check("run.drive_unpack", rm_wire_drive_segments_unpack(&d, f->data, f->len) == 0);
-    m.seq = d.seq;
-    for (unsigned k = 0; k < d.count; k++) {
-        const uint16_t c = d.slot[k].channel;
-        const int32_t v = rm_volt_from_afrac(d.slot[k].voltage, g_table.a_max);
-        check("run.channel", c < RUN_CHANNELS);
-        check("run.apply", c < RUN_CHANNELS && rm_model_apply(&x->plant[c], v) == 0);
-        x->segments++;
-        if (d.slot[k].measure && c < RUN_CHANNELS) {
-            m.slot[m.count].channel = c;
-            m.slot[m.count].remnant = rm_model_output(&x->plant[c]);
-            m.count++;
-            x->measured++;
-        }
-    }
-    if (m.count > 0U) {
-        check("run.meas_pack", rm_wire_measurements_pack(buf, sizeof buf, &m) == RM_WIRE_MEASUREMENTS_LENGTH);
+    const uint32_t faults = x->plant.faults;
+    const int r = toy_plant_frame(&x->plant, f, buf);
+    check("run.plant_frame", r >= 0);
+    check("run.plant_faults", x->plant.faults == faults);
+    if (r == 1) {
         run_rx(x, RM_WIRE_MEASUREMENTS_BASE, buf, sizeof buf);
     }
 }
@@ -374,8 +360,9 @@ static void run_vectors(void)
     check("run.glue_init", rm_can_glue_init(&x->glue, RUN_NODE, RUN_CHANNELS, x->now) == 0);
     for (unsigned c = 0; c < RUN_CHANNELS; c++) {
         const int32_t gain = 65536 - 6000 + (int32_t)(c * 800U); /* 0.91 .. 1.09 */
-        check("run.plant", rm_model_init(&x->plant[c], &g_table, gain, (int32_t)c * 500 - 4000) == 0);
+        check("run.plant", rm_model_init(&x->model[c], &g_table, gain, (int32_t)c * 500 - 4000) == 0);
     }
+    x->plant = (toy_plant_t){.model = x->model, .channels = RUN_CHANNELS, .a_max = g_table.a_max};
     /* targets -0.6 .. 0.6 FS, one SetTargets frame per 15 channels */
     for (unsigned first = 0; first < RUN_CHANNELS; first += RM_WIRE_SET_TARGETS_SLOTS) {
         memset(&st, 0, sizeof st);
@@ -404,8 +391,8 @@ static void run_vectors(void)
         run_poll(x);
     }
     vec_int("run.frames", x->frames);
-    vec_int("run.segments", x->segments);
-    vec_int("run.measured", x->measured);
+    vec_int("run.segments", x->plant.segments);
+    vec_int("run.measured", x->plant.measured);
     vec_hex("run.crc", x->crc);
     unsigned holding = 0;
     for (unsigned c = 0; c < RUN_CHANNELS; c++) {
