@@ -145,7 +145,7 @@ static int32_t auto_remnant(const harness_t *h, uint16_t channel)
         return 0;
     }
     const int64_t y = (int64_t)st.amplitude * (1 << 20) / h->core.a_max; /* A / A_max in FS */
-    return (int32_t)(y > RM_Y_WIRE_MAX ? RM_Y_WIRE_MAX : (y < -RM_Y_WIRE_MAX ? -RM_Y_WIRE_MAX : y));
+    return rm_clamp32(rm_sat32(y), -RM_Y_WIRE_MAX, RM_Y_WIRE_MAX);
 }
 
 /* Answers the pending measured segments, grouped by DriveSegments Seq, 15 per frame. */
