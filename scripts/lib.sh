@@ -1,4 +1,4 @@
-# scripts/lib.sh -- sourced by scripts/sanitize, scripts/fuzz and scripts/mcu-test: what they
+# scripts/lib.sh -- sourced by scripts/setup, scripts/sanitize, scripts/fuzz and scripts/mcu-test: what they
 # share. Expects the caller's say().
 
 # apt_install PKG...: installs those of PKG that dpkg does not have (idempotent); sudo unless
