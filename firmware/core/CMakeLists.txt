@@ -19,6 +19,7 @@ set(RM_CORE_SOURCES
   src/channel.c
   src/scheduler.c
   src/status.c
+  src/index.c
   src/strerror.c
   src/wire_check.c)
 set(RM_CORE_WARNINGS -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)

@@ -87,11 +87,12 @@ static uint8_t safety_ramps(rm_can_glue_t *g, const rm_core_t *core)
     return n;
 }
 
-/* Take what the core has due (at most the room left in the buffer: back-pressure). */
+/* Take what the core has due (at most the room left in the buffer: back-pressure), once fewer
+ * than a frame's segments are left: a tick per frame sent, not one per poll. */
 static void refill(rm_can_glue_t *g, rm_core_t *core, uint32_t now)
 {
     const uint16_t len = g->seg_len;
-    if (len >= RM_CAN_SEG_BUF) {
+    if (len >= SEGS_PER_FRAME || len >= RM_CAN_SEG_BUF) {
         return;
     }
     int r = rm_core_tick(core, now, &g->seg[len], (size_t)(RM_CAN_SEG_BUF - len));

@@ -12,6 +12,7 @@ void rm_ch_set_state(rm_core_t *c, uint16_t i, uint8_t state, uint8_t stop)
             rm_status_mark(c, i); /* status policy: stops are reported, intermediate states not */
         }
     }
+    rm_ix_sync(c, i);
 }
 
 int rm_ch_begin(rm_core_t *c, uint16_t i)
@@ -134,6 +135,7 @@ void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *ou
         break;
     }
     ch->seg++;
+    rm_ix_sync(c, i);
 }
 
 void rm_ch_run_update(rm_core_t *c, uint16_t i)

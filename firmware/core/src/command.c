@@ -74,6 +74,7 @@ int rm_core_command(rm_core_t *core, const rm_command_t *cmd)
             if (ch->v_now != 0) {
                 ch->flags |= RM_FL_RAMP0;
             }
+            rm_ix_sync(core, i);
         }
         return 0;
     case RM_OP_QUERY:

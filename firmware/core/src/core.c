@@ -53,6 +53,7 @@ int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg)
         ch->state = RM_STATE_IDLE;
         ch->stop_reason = RM_STOP_NONE;
     }
+    rm_ix_init(core);
     return 0;
 }
 

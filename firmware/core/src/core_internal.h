@@ -5,7 +5,8 @@
  * param.c     the parameter table: SET_PARAM / GET_PARAM, config validation
  * channel.c   the per-channel state machine: begin, targets, measurements, updates, faults
  * scheduler.c rm_core_tick: urgent ramps, due segments, amplifier grants; next due time
- * status.c    status marks (dirty bitmap), pop, channel status, summary */
+ * status.c    status marks (dirty bitmap), pop, channel status, summary
+ * index.c     running indexes: the bitmaps and counts that spare every scan of all channels */
 #ifndef REMNANT_CORE_INTERNAL_H
 #define REMNANT_CORE_INTERNAL_H
 
@@ -34,6 +35,43 @@ static inline int rm_is_active(uint8_t st)
 
 /* A target the wire can carry (RM_SENSOR_LOST excluded). */
 static inline int rm_target_ok(int32_t t) { return t > RM_Y_WIRE_MIN && t <= RM_Y_WIRE_MAX; }
+
+/* index.c: the running indexes. A bitmap index is a set of channels one phase of the tick
+ * visits; the counts let a call answer (or skip its work) without looking at any channel. */
+enum {
+    RM_IX_UPDATE = 0,  /* state UPDATE: the law runs in the next tick */
+    RM_IX_AMP = 1,     /* holds an amplifier */
+    RM_IX_AWAIT = 2,   /* AWAIT_MEASUREMENT without an amplifier: may time out */
+    RM_IX_WAIT = 3,    /* RESET at segment 0 without an amplifier: waits for one */
+    RM_IX_RAMP0 = 4,   /* a ramp to 0 V is due */
+    RM_IX_BITMAPS = 5,
+    RM_IX_DIRTY = 5,   /* marked for rm_core_pop_status (bitmap: core->dirty) */
+    RM_IX_URGENT = 6   /* dirty and in UPDATE (rm_core_status_urgent) */
+};
+#define RM_IX_WORDS(nch) (((uint16_t)(nch) + 31U) / 32U)
+
+/* Index of the lowest set bit of x != 0 (count trailing zeros). */
+static inline unsigned rm_ctz32(uint32_t x)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return (unsigned)__builtin_ctz(x);
+#else
+    unsigned n = 0;
+    if ((x & 0xFFFFU) == 0U) { n += 16U; x >>= 16; }
+    if ((x & 0xFFU) == 0U) { n += 8U; x >>= 8; }
+    if ((x & 0xFU) == 0U) { n += 4U; x >>= 4; }
+    if ((x & 0x3U) == 0U) { n += 2U; x >>= 2; }
+    return n + ((x & 1U) == 0U ? 1U : 0U);
+#endif
+}
+
+/* The first channel in [from, end) whose bit is set in a | b (b may be NULL), or end. */
+uint16_t rm_ix_next(const uint32_t *a, const uint32_t *b, uint16_t from, uint16_t end);
+/* Bring channel i's entries in the indexes up to date with its state, flags, segment and mark:
+ * called after every change of those (idempotent). */
+void rm_ix_sync(rm_core_t *c, uint16_t i);
+/* Reset the indexes: every channel IDLE, unmarked (rm_core_init). */
+void rm_ix_init(rm_core_t *c);
 
 /* status.c: mark channel i for the next rm_core_pop_status. */
 void rm_status_mark(rm_core_t *c, uint16_t i);

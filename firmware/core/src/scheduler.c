@@ -23,6 +23,50 @@ void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t me
     (void)rm_model_apply(&ch->model, v); /* cannot fail: v is within +-A_max of the model's table */
 }
 
+/* Step 2 for channel i: a law update, the next segment when its current one is done (or the
+ * amplifier's release), a timeout. Returns 0, or 1 when a segment was due but cap was reached. */
+static int visit(rm_core_t *core, uint16_t i, uint32_t now_us, rm_segment_t *out, size_t cap, size_t *n)
+{
+    rm_channel_t *ch = &core->ch[i];
+    int stalled = 0;
+    if (ch->state == RM_STATE_UPDATE) {
+        rm_ch_run_update(core, i);
+    }
+    if ((ch->flags & RM_FL_AMP) && rm_time_reached(now_us, ch->t_due)) {
+        /* seg 0 is never continued: a new iteration competes for an amplifier again */
+        const int driving = (ch->state == RM_STATE_RESET || ch->state == RM_STATE_PULSE) && ch->seg > 0U &&
+                            ch->seg < RM_SEG_DONE;
+        if (driving && (ch->flags & RM_FL_RAMP0) == 0U) {
+            if (*n < cap) {
+                rm_ch_next_segment(core, i, now_us, &out[(*n)++]);
+            } else {
+                stalled = 1;
+            }
+        } else if ((ch->flags & RM_FL_RAMP0) == 0U) {
+            ch->flags &= (uint8_t)~RM_FL_AMP; /* drive done: release the amplifier */
+            core->amps_in_use--;
+            rm_ix_sync(core, i);
+        }
+    }
+    if (ch->state == RM_STATE_AWAIT_MEASUREMENT && (ch->flags & RM_FL_AMP) == 0U &&
+        (uint32_t)(now_us - ch->t_due) > core->cfg.timeout_us && rm_time_reached(now_us, ch->t_due)) {
+        rm_ch_fault(core, i);
+    }
+    return stalled;
+}
+
+/* The channels step 2 visits, from `from` to `end`: those in UPDATE or holding an amplifier, and
+ * (when a timeout may be due: `await`) those awaiting a measurement. */
+static uint16_t next_visit(const rm_core_t *core, int await, uint16_t from, uint16_t end)
+{
+    uint16_t i = rm_ix_next(core->ix_bm[RM_IX_UPDATE], core->ix_bm[RM_IX_AMP], from, end);
+    if (await) {
+        const uint16_t j = rm_ix_next(core->ix_bm[RM_IX_AWAIT], NULL, from, i);
+        i = j < i ? j : i;
+    }
+    return i;
+}
+
 int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap)
 {
     if (core == NULL || (out == NULL && cap > 0U)) {
@@ -31,63 +75,63 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
     const uint16_t nch = core->cfg.channels;
     size_t n = 0;
     /* 1. urgent ramps to 0 V (abort, fault): before everything, regardless of the amp budget */
-    for (uint16_t i = 0; i < nch && n < cap; i++) {
-        rm_channel_t *ch = &core->ch[i];
-        if (ch->flags & RM_FL_RAMP0) {
+    if (core->ix_count[RM_IX_RAMP0] > 0U) {
+        for (uint16_t i = rm_ix_next(core->ix_bm[RM_IX_RAMP0], NULL, 0, nch); i < nch && n < cap;
+             i = rm_ix_next(core->ix_bm[RM_IX_RAMP0], NULL, (uint16_t)(i + 1U), nch)) {
+            rm_channel_t *ch = &core->ch[i];
             ch->flags &= (uint8_t)~RM_FL_RAMP0;
             rm_sched_emit(core, i, now_us, 0, 0, &out[n++]);
             if (!rm_is_active(ch->state)) {
                 ch->seg = RM_SEG_DONE; /* a channel restarted since (START after ABORT) keeps seg 0 */
             }
+            rm_ix_sync(core, i);
         }
     }
-    /* 2. per channel, round robin from rr_seg: timeouts, law updates, due segments */
+    /* 2. round robin from rr_seg over the channels with something to do: law updates, due
+     * segments, timeouts (only once the earliest possible one is reached) */
+    const int await = core->ix_count[RM_IX_AWAIT] > 0U &&
+                      (rm_time_reached(now_us, core->ix_timeout_at) || core->ix_timeout_us != core->cfg.timeout_us);
     uint16_t resume = core->rr_seg;
     int stalled = 0;
-    for (uint16_t k = 0; k < nch; k++) {
-        uint16_t i = (uint16_t)(core->rr_seg + k);
-        if (i >= nch) {
-            i = (uint16_t)(i - nch);
+    if (core->ix_count[RM_IX_UPDATE] > 0U || core->ix_count[RM_IX_AMP] > 0U || await) {
+        if (await) {
+            core->ix_timeout_at = now_us + core->cfg.timeout_us; /* recomputed below */
+            core->ix_timeout_us = core->cfg.timeout_us;
         }
-        rm_channel_t *ch = &core->ch[i];
-        if (ch->state == RM_STATE_UPDATE) {
-            rm_ch_run_update(core, i);
-        }
-        if ((ch->flags & RM_FL_AMP) && rm_time_reached(now_us, ch->t_due)) {
-            /* seg 0 is never continued: a new iteration competes for an amplifier again */
-            const int driving = (ch->state == RM_STATE_RESET || ch->state == RM_STATE_PULSE) && ch->seg > 0U &&
-                                ch->seg < RM_SEG_DONE;
-            if (driving && (ch->flags & RM_FL_RAMP0) == 0U) {
-                if (n < cap) {
-                    rm_ch_next_segment(core, i, now_us, &out[n++]);
-                } else if (!stalled) {
+        for (int pass = 0; pass < 2; pass++) {
+            const uint16_t from = pass == 0 ? core->rr_seg : 0U;
+            const uint16_t end = pass == 0 ? nch : core->rr_seg;
+            for (uint16_t i = next_visit(core, await, from, end); i < end;
+                 i = next_visit(core, await, (uint16_t)(i + 1U), end)) {
+                if (visit(core, i, now_us, out, cap, &n) && !stalled) {
                     stalled = 1;
                     resume = i;
                 }
-            } else if ((ch->flags & RM_FL_RAMP0) == 0U) {
-                ch->flags &= (uint8_t)~RM_FL_AMP; /* drive done: release the amplifier */
-                core->amps_in_use--;
+                const rm_channel_t *ch = &core->ch[i];
+                if (await && (ch->ix & (1U << RM_IX_AWAIT)) != 0U) {
+                    const uint32_t t = ch->t_due + core->cfg.timeout_us + 1U;
+                    if ((int32_t)(t - core->ix_timeout_at) < 0) {
+                        core->ix_timeout_at = t;
+                    }
+                }
             }
-        }
-        if (ch->state == RM_STATE_AWAIT_MEASUREMENT && (ch->flags & RM_FL_AMP) == 0U &&
-            (uint32_t)(now_us - ch->t_due) > core->cfg.timeout_us && rm_time_reached(now_us, ch->t_due)) {
-            rm_ch_fault(core, i);
         }
     }
     core->rr_seg = (uint16_t)(stalled ? resume : (core->rr_seg + 1U) % nch);
     /* 3. grant free amplifiers round robin to channels waiting in RESET */
-    const uint16_t base = core->rr_amp;
-    for (uint16_t k = 0; k < nch && core->amps_in_use < core->cfg.n_amp && n < cap; k++) {
-        uint16_t i = (uint16_t)(base + k);
-        if (i >= nch) {
-            i = (uint16_t)(i - nch);
-        }
-        rm_channel_t *ch = &core->ch[i];
-        if (ch->state == RM_STATE_RESET && ch->seg == 0U && (ch->flags & (RM_FL_AMP | RM_FL_RAMP0)) == 0U) {
-            ch->flags |= RM_FL_AMP;
-            core->amps_in_use++;
-            rm_ch_next_segment(core, i, now_us, &out[n++]);
-            core->rr_amp = (uint16_t)((i + 1U) % nch);
+    if (core->ix_count[RM_IX_WAIT] > 0U) {
+        const uint16_t base = core->rr_amp;
+        for (int pass = 0; pass < 2; pass++) {
+            const uint16_t from = pass == 0 ? base : 0U;
+            const uint16_t end = pass == 0 ? nch : base;
+            for (uint16_t i = rm_ix_next(core->ix_bm[RM_IX_WAIT], NULL, from, end);
+                 i < end && core->amps_in_use < core->cfg.n_amp && n < cap;
+                 i = rm_ix_next(core->ix_bm[RM_IX_WAIT], NULL, (uint16_t)(i + 1U), end)) {
+                core->ch[i].flags |= RM_FL_AMP;
+                core->amps_in_use++;
+                rm_ch_next_segment(core, i, now_us, &out[n++]);
+                core->rr_amp = (uint16_t)((i + 1U) % nch);
+            }
         }
     }
     return (int)n;
@@ -99,10 +143,11 @@ uint32_t rm_core_next_due(const rm_core_t *core, uint32_t now_us)
     if (core == NULL) {
         return best;
     }
-    for (uint16_t i = 0; i < core->cfg.channels; i++) {
+    const uint16_t nch = core->cfg.channels;
+    for (uint16_t i = rm_ix_next(core->ix_bm[RM_IX_AMP], NULL, 0, nch); i < nch;
+         i = rm_ix_next(core->ix_bm[RM_IX_AMP], NULL, (uint16_t)(i + 1U), nch)) {
         const rm_channel_t *ch = &core->ch[i];
-        if ((ch->flags & RM_FL_AMP) == 0U || (ch->state != RM_STATE_RESET && ch->state != RM_STATE_PULSE) ||
-            ch->seg == 0U || ch->seg >= RM_SEG_DONE) {
+        if ((ch->state != RM_STATE_RESET && ch->state != RM_STATE_PULSE) || ch->seg == 0U || ch->seg >= RM_SEG_DONE) {
             continue;
         }
         const uint32_t d = rm_time_reached(now_us, ch->t_due) ? 0U : ch->t_due - now_us;

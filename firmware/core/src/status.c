@@ -3,7 +3,11 @@
 #include <string.h>
 #include "core_internal.h"
 
-void rm_status_mark(rm_core_t *c, uint16_t i) { c->dirty[i >> 5] |= (uint32_t)1U << (i & 31U); }
+void rm_status_mark(rm_core_t *c, uint16_t i)
+{
+    c->dirty[i >> 5] |= (uint32_t)1U << (i & 31U);
+    rm_ix_sync(c, i);
+}
 
 static void fill_status(const rm_core_t *c, uint16_t i, rm_channel_status_t *s)
 {
@@ -36,20 +40,23 @@ int rm_core_pop_status(rm_core_t *core, rm_channel_status_t *out, size_t cap)
         return -RM_ERR_INVALID_ARGUMENT;
     }
     const uint16_t nch = core->cfg.channels;
+    const uint16_t base = core->rr_status;
     size_t n = 0;
-    uint16_t k = 0;
-    for (; k < nch && n < cap; k++) {
-        uint16_t i = (uint16_t)(core->rr_status + k);
-        if (i >= nch) {
-            i = (uint16_t)(i - nch);
-        }
-        const uint32_t bit = (uint32_t)1U << (i & 31U);
-        if (core->dirty[i >> 5] & bit) {
-            core->dirty[i >> 5] &= ~bit;
+    /* the marked channels from the cursor round robin; the cursor moves past the last one taken
+     * when cap is reached, else (every mark taken) it stays */
+    for (int pass = 0; pass < 2 && n < cap && core->ix_count[RM_IX_DIRTY] > 0U; pass++) {
+        const uint16_t from = pass == 0 ? base : 0U;
+        const uint16_t end = pass == 0 ? nch : base;
+        for (uint16_t i = rm_ix_next(core->dirty, NULL, from, end); i < end && n < cap;
+             i = rm_ix_next(core->dirty, NULL, (uint16_t)(i + 1U), end)) {
+            core->dirty[i >> 5] &= ~((uint32_t)1U << (i & 31U));
+            rm_ix_sync(core, i);
             fill_status(core, i, &out[n++]);
+            if (n == cap) {
+                core->rr_status = (uint16_t)((i + 1U) % nch);
+            }
         }
     }
-    core->rr_status = (uint16_t)((core->rr_status + k) % nch);
     return (int)n;
 }
 
@@ -58,15 +65,7 @@ int rm_core_dirty_count(const rm_core_t *core)
     if (core == NULL) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
-    int n = 0;
-    for (size_t w = 0; w < sizeof core->dirty / sizeof core->dirty[0]; w++) {
-        uint32_t x = core->dirty[w]; /* bits of channels >= channels are never set */
-        while (x != 0U) {
-            x &= x - 1U;
-            n++;
-        }
-    }
-    return n;
+    return (int)core->ix_count[RM_IX_DIRTY];
 }
 
 int rm_core_status_urgent(const rm_core_t *core)
@@ -74,21 +73,7 @@ int rm_core_status_urgent(const rm_core_t *core)
     if (core == NULL) {
         return 0;
     }
-    for (size_t w = 0; w < sizeof core->dirty / sizeof core->dirty[0]; w++) {
-        uint32_t x = core->dirty[w];
-        while (x != 0U) {
-            const uint32_t low = x & (~x + 1U);
-            unsigned b = 0;
-            while ((low >> b) != 1U) {
-                b++;
-            }
-            if (core->ch[w * 32U + b].state == RM_STATE_UPDATE) {
-                return 1;
-            }
-            x &= x - 1U;
-        }
-    }
-    return 0;
+    return core->ix_count[RM_IX_URGENT] > 0U ? 1 : 0;
 }
 
 int rm_core_summary(const rm_core_t *core, rm_node_summary_t *out)
@@ -99,18 +84,10 @@ int rm_core_summary(const rm_core_t *core, rm_node_summary_t *out)
     rm_node_summary_t s;
     memset(&s, 0, sizeof(s));
     s.channels = core->cfg.channels;
-    for (uint16_t i = 0; i < core->cfg.channels; i++) {
-        const uint8_t st = core->ch[i].state;
-        if (st == RM_STATE_HOLD) {
-            s.holding++;
-        } else if (st == RM_STATE_FAULT) {
-            s.faulted++;
-        } else if (st == RM_STATE_IDLE) {
-            s.idle++;
-        } else {
-            s.active++;
-        }
-    }
+    s.idle = core->state_count[RM_STATE_IDLE];
+    s.holding = core->state_count[RM_STATE_HOLD];
+    s.faulted = core->state_count[RM_STATE_FAULT];
+    s.active = (uint16_t)(s.channels - s.idle - s.holding - s.faulted);
     s.amps_in_use = core->amps_in_use;
     *out = s;
     return 0;

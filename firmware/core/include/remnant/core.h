@@ -177,6 +177,8 @@ typedef struct rm_channel {
     uint8_t law;        /* selected law (used from the next START) */
     uint8_t seg;        /* next segment index of the iteration (0..4) */
     uint8_t flags;      /* internal */
+    uint8_t ix;         /* internal: the indexes the channel is counted in (src/index.c) */
+    uint8_t ix_state;   /* internal: the state it is counted under */
     int32_t gain;       /* channel calibration gain, Q16.16 (the model holds it times the table's) */
     int32_t offset;     /* channel calibration offset, Q11.20 (plus the table's) */
 } rm_channel_t;
@@ -189,6 +191,13 @@ typedef struct rm_core {
     uint16_t rr_seg;    /* round-robin cursor for segment hand-out */
     uint16_t rr_status; /* round-robin cursor for status pops */
     uint32_t dirty[(RM_MAX_CHANNELS + 31) / 32];
+    /* running indexes (src/index.c), so that nothing scans every channel: one bitmap per set of
+     * channels the tick visits, and counts */
+    uint32_t ix_bm[5][(RM_MAX_CHANNELS + 31) / 32];
+    uint16_t ix_count[7];      /* channels in each index (internal order) */
+    uint16_t state_count[7];   /* channels in each rm_state_t */
+    uint32_t ix_timeout_at;    /* no AWAIT_MEASUREMENT channel times out before this */
+    uint32_t ix_timeout_us;    /* the timeout ix_timeout_at was computed with */
     rm_channel_t ch[RM_MAX_CHANNELS];
 } rm_core_t;
 

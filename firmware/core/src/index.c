@@ -1,0 +1,100 @@
+/* remnant core: the running indexes (core_internal.h). Each channel records which indexes it is
+ * counted in (ch->ix) and under which state (ch->ix_state); rm_ix_sync compares that with what
+ * the channel is now and updates bitmaps and counts by the difference, so a call costs O(1) and
+ * the tick, the status pops and the summary visit only the channels concerned. */
+#include "core_internal.h"
+
+/* The indexes channel i belongs in now. */
+static uint8_t membership(const rm_core_t *c, uint16_t i)
+{
+    const rm_channel_t *ch = &c->ch[i];
+    const int amp = (ch->flags & RM_FL_AMP) != 0U;
+    const int dirty = (c->dirty[i >> 5] & ((uint32_t)1U << (i & 31U))) != 0U;
+    uint8_t m = 0;
+    if (ch->state == RM_STATE_UPDATE) {
+        m |= 1U << RM_IX_UPDATE;
+        if (dirty) {
+            m |= 1U << RM_IX_URGENT;
+        }
+    }
+    if (amp) {
+        m |= 1U << RM_IX_AMP;
+    }
+    if (ch->state == RM_STATE_AWAIT_MEASUREMENT && !amp) {
+        m |= 1U << RM_IX_AWAIT;
+    }
+    if (ch->state == RM_STATE_RESET && ch->seg == 0U && (ch->flags & (RM_FL_AMP | RM_FL_RAMP0)) == 0U) {
+        m |= 1U << RM_IX_WAIT;
+    }
+    if (ch->flags & RM_FL_RAMP0) {
+        m |= 1U << RM_IX_RAMP0;
+    }
+    if (dirty) {
+        m |= 1U << RM_IX_DIRTY;
+    }
+    return m;
+}
+
+void rm_ix_sync(rm_core_t *c, uint16_t i)
+{
+    rm_channel_t *ch = &c->ch[i];
+    const uint8_t now = membership(c, i);
+    const uint8_t diff = (uint8_t)(now ^ ch->ix);
+    const uint32_t bit = (uint32_t)1U << (i & 31U);
+    for (uint8_t x = diff; x != 0U; x = (uint8_t)(x & (x - 1U))) {
+        const unsigned k = rm_ctz32(x);
+        const unsigned in = (now >> k) & 1U;
+        c->ix_count[k] = (uint16_t)(in ? c->ix_count[k] + 1U : c->ix_count[k] - 1U);
+        if (k < RM_IX_BITMAPS) {
+            if (in) {
+                c->ix_bm[k][i >> 5] |= bit;
+            } else {
+                c->ix_bm[k][i >> 5] &= ~bit;
+            }
+        }
+        if (k == RM_IX_AWAIT && in) {
+            /* the earliest time any waiting channel can time out (a lower bound once it leaves) */
+            const uint32_t t = ch->t_due + c->cfg.timeout_us + 1U;
+            if (c->ix_count[k] == 1U || (int32_t)(t - c->ix_timeout_at) < 0) {
+                c->ix_timeout_at = t;
+            }
+        }
+    }
+    ch->ix = now;
+    if (ch->ix_state != ch->state) {
+        c->state_count[ch->ix_state]--;
+        c->state_count[ch->state]++;
+        ch->ix_state = ch->state;
+    }
+}
+
+void rm_ix_init(rm_core_t *c)
+{
+    for (uint16_t i = 0; i < c->cfg.channels; i++) {
+        c->ch[i].ix = 0;
+        c->ch[i].ix_state = RM_STATE_IDLE;
+    }
+    c->state_count[RM_STATE_IDLE] = c->cfg.channels;
+    c->ix_timeout_us = c->cfg.timeout_us;
+}
+
+uint16_t rm_ix_next(const uint32_t *a, const uint32_t *b, uint16_t from, uint16_t end)
+{
+    if (from >= end) {
+        return end;
+    }
+    uint16_t w = (uint16_t)(from >> 5);
+    uint32_t x = (a[w] | (b != NULL ? b[w] : 0U)) & ~(((uint32_t)1U << (from & 31U)) - 1U);
+    const uint16_t last = (uint16_t)((end - 1U) >> 5);
+    for (;;) {
+        if (x != 0U) {
+            const uint16_t i = (uint16_t)(w * 32U + rm_ctz32(x));
+            return i < end ? i : end;
+        }
+        if (w == last) {
+            return end;
+        }
+        w++;
+        x = a[w] | (b != NULL ? b[w] : 0U);
+    }
+}
