@@ -1,0 +1,90 @@
+"""``remnant telemetry``: the CAN -> LCM bridge (see :mod:`remnant.telemetry.bridge`)."""
+from __future__ import annotations
+
+import os
+
+from remnant.telemetry.channels import DEFAULT_URL, ROUTE_FIX
+
+NAME = "telemetry"
+HELP = "publish what the CAN bus carries as LCM telemetry (channels, node health, run events)"
+EPILOG = f"""\
+LCM channels (types from protocol/schema.toml [telemetry], package remnant_lcm):
+  REMNANT_CHANNEL  channel_telemetry_t  per channel and iteration (from DriveSegments +
+                   Measurements) and per ChannelStatus: state, law, iteration,
+                   amplitude_v A_k [V], voltage_v applied now [V], remnant y_k [FS],
+                   error e_k = y_k - target [FS], target [FS], stop_reason, cause (Error code)
+  REMNANT_HEALTH   node_health_t        per Heartbeat (100 ms): uptime [ms], channel counts,
+                   frames dropped, bus_load [fraction 0..1, at --bitrate/--data-bitrate],
+                   a_max_v [V]; -1 = counter not reported by the node
+  REMNANT_EVENT    run_event_t          START / STOP / FAULT / CLEAR (channel -1 = node-wide)
+
+Record with: lcm-logger --lcm-url='{DEFAULT_URL}' FILE
+Replay with: lcm-logplayer --lcm-url='{DEFAULT_URL}' FILE
+Multicast on one host needs a route on the loopback: {ROUTE_FIX}
+Ctrl-C (or SIGTERM) stops the bridge.
+"""
+
+
+def add_arguments(p):
+    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"),
+                   help="CAN FD interface to listen to (default $REMNANT_BUS or vcan0)")
+    p.add_argument("--lcm-url", default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
+                   help=f"LCM provider URL (default $LCM_DEFAULT_URL or {DEFAULT_URL}; "
+                        "ttl=0: this host only)")
+    p.add_argument("--bitrate", type=float, default=1e6,
+                   help="nominal (arbitration) bit rate for bus_load [bit/s] (default 1e6)")
+    p.add_argument("--data-bitrate", type=float, default=5e6,
+                   help="CAN FD data-phase bit rate for bus_load [bit/s] (default 5e6)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="stop after this many seconds [s] (default: run until Ctrl-C)")
+
+
+def run(args):
+    import signal
+    import sys
+    import time
+
+    from remnant.can.bus import (CAN_EFF_FLAG, CAN_ERR_FLAG, CAN_FRAME, CANFD_BRS, CANFD_FRAME,
+                                 CANFD_MTU, open_bus, recv_records)
+    from remnant.cli import CliError
+    from remnant.telemetry.bridge import Bridge
+    from remnant.telemetry.busload import BusLoad
+    from remnant.telemetry.publisher import Publisher, open_lcm
+
+    for name in ("bitrate", "data_bitrate"):
+        if not getattr(args, name) > 0:
+            raise CliError(f"--{name.replace('_', '-')} must be > 0 bit/s")
+    if args.duration is not None and args.duration <= 0:
+        raise CliError("--duration must be > 0 s")
+    lc = open_lcm(args.lcm_url)
+    pub = Publisher(lc, args.lcm_url)
+    load = BusLoad(args.bitrate, args.data_bitrate)
+    bridge = Bridge(pub, bus_load=load.take)
+    bus = open_bus(args.bus, rcvbuf=4 << 20)
+
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    frames = 0
+    print(f"remnant telemetry ready: {args.bus} -> {args.lcm_url} "
+          "(REMNANT_CHANNEL, REMNANT_HEALTH, REMNANT_EVENT)", flush=True)
+    end = None if args.duration is None else time.monotonic() + args.duration
+    try:
+        while not stop and (end is None or time.monotonic() < end):
+            for rec in recv_records(bus.socket, 0.2):
+                if len(rec) == CANFD_MTU:
+                    can_id, n, flags, _, _, data = CANFD_FRAME.unpack(rec)
+                    fd, brs = True, bool(flags & CANFD_BRS)
+                else:
+                    can_id, n, data = CAN_FRAME.unpack(rec)
+                    fd = brs = False
+                if can_id & (CAN_ERR_FLAG | CAN_EFF_FLAG):
+                    continue
+                frames += 1
+                load.add(n, fd, brs)
+                bridge.feed(can_id, data[:n])
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bus.shutdown()
+    print(f"remnant telemetry: {frames} frames, {pub.sent} LCM messages", file=sys.stderr)
+    return 0
