@@ -24,15 +24,31 @@ set(RM_CORE_SOURCES
   src/wire_check.c)
 set(RM_CORE_WARNINGS -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)
 
-add_library(remnant_core STATIC ${RM_CORE_SOURCES})
-target_include_directories(remnant_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(remnant_core PUBLIC remnant_wire)
-target_compile_options(remnant_core PRIVATE ${RM_CORE_WARNINGS})
-set_target_properties(remnant_core PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+# Channels per node: RM_MAX_CHANNELS of the core, PUBLIC so the glue, the ports and the tests
+# that link remnant_core are built with the same value (the structs' sizes depend on it).
+set(REMNANT_MAX_CHANNELS 256 CACHE STRING "channels per node (RM_MAX_CHANNELS), 1..1024")
+if(NOT REMNANT_MAX_CHANNELS MATCHES "^[0-9]+$" OR REMNANT_MAX_CHANNELS LESS 1 OR REMNANT_MAX_CHANNELS GREATER 1024)
+  message(FATAL_ERROR "REMNANT_MAX_CHANNELS must be 1..1024, not '${REMNANT_MAX_CHANNELS}'")
+endif()
+
+# rm_core_library(<target> <channels>): the core built for <channels> channels per node.
+function(rm_core_library name channels)
+  add_library(${name} STATIC ${RM_CORE_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/include)
+  target_link_libraries(${name} PUBLIC remnant_wire)
+  target_compile_definitions(${name} PUBLIC RM_MAX_CHANNELS=${channels})
+  target_compile_options(${name} PRIVATE ${RM_CORE_WARNINGS})
+  set_target_properties(${name} PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+endfunction()
+
+rm_core_library(remnant_core ${REMNANT_MAX_CHANNELS})
+# the unit tests of core and glue also run at the largest node (tests/unit/*/CMakeLists.txt)
+rm_core_library(remnant_core_1024 1024)
 
 add_library(remnant_core_nofp STATIC ${RM_CORE_SOURCES})
 target_include_directories(remnant_core_nofp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(remnant_core_nofp PUBLIC remnant_wire_nofp)
+target_compile_definitions(remnant_core_nofp PUBLIC RM_MAX_CHANNELS=${REMNANT_MAX_CHANNELS})
 target_compile_options(remnant_core_nofp PRIVATE ${RM_CORE_WARNINGS})
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   target_compile_options(remnant_core_nofp PRIVATE -mgeneral-regs-only)

@@ -556,6 +556,96 @@ static void test_node_on_plants(void **st)
            b.measurements);
 }
 
+/* The running indexes (src/index.c) against a recount from the channels, after every step of a
+ * random workload over all RM_MAX_CHANNELS channels (every bitmap word, the last one partial or
+ * full): summary, dirty count, urgency, next due time, and no timeout left unhandled by a tick. */
+static void check_indexes(uint32_t now, int after_tick)
+{
+    rm_node_summary_t sum;
+    assert_int_equal(rm_core_summary(&core, &sum), 0);
+    int idle = 0, hold = 0, fault = 0, dirty = 0, urgent = 0, amps = 0;
+    uint32_t due = UINT32_MAX;
+    for (uint16_t i = 0; i < core.cfg.channels; i++) {
+        const rm_channel_t *ch = &core.ch[i];
+        idle += ch->state == RM_STATE_IDLE;
+        hold += ch->state == RM_STATE_HOLD;
+        fault += ch->state == RM_STATE_FAULT;
+        const int d = (core.dirty[i >> 5] >> (i & 31U)) & 1U;
+        dirty += d;
+        urgent |= d && ch->state == RM_STATE_UPDATE;
+        amps += (ch->flags & 0x01U) != 0U;
+        if ((ch->flags & 0x01U) && (ch->state == RM_STATE_RESET || ch->state == RM_STATE_PULSE) && ch->seg > 0U &&
+            ch->seg < 4U) {
+            const uint32_t dd = (int32_t)(now - ch->t_due) >= 0 ? 0U : ch->t_due - now;
+            due = dd < due ? dd : due;
+        }
+        if (after_tick && ch->state == RM_STATE_AWAIT_MEASUREMENT && (ch->flags & 0x01U) == 0U) {
+            assert_false((uint32_t)(now - ch->t_due) > core.cfg.timeout_us && (int32_t)(now - ch->t_due) >= 0);
+        }
+    }
+    assert_int_equal(sum.idle, idle);
+    assert_int_equal(sum.holding, hold);
+    assert_int_equal(sum.faulted, fault);
+    assert_int_equal(sum.active, core.cfg.channels - idle - hold - fault);
+    assert_int_equal(sum.amps_in_use, amps);
+    assert_int_equal(rm_core_dirty_count(&core), dirty);
+    assert_int_equal(rm_core_status_urgent(&core), urgent);
+    assert_int_equal(rm_core_next_due(&core, now), due);
+}
+
+static void test_indexes_match_recount(void **st)
+{
+    (void)st;
+    const uint16_t nch = RM_MAX_CHANNELS;
+    init_core(nch, 8);
+    srand(7);
+    rm_segment_t segs[40];
+    rm_channel_status_t sts[9];
+    uint32_t now = 0;
+    check_indexes(now, 0);
+    for (int step = 0; step < 6000; step++) {
+        const int r = rand() % 100;
+        const uint16_t first = (uint16_t)(rand() % nch);
+        const uint16_t count = (uint16_t)(rand() % 3 == 0 ? 0 : 1 + rand() % (nch - first));
+        const uint16_t f = count == 0 ? 0 : first;
+        if (r < 4) {
+            cmd(RM_OP_START, f, count, 0, 0, 0);
+        } else if (r < 5) {
+            cmd(RM_OP_STOP, f, count, 0, 0, 0);
+        } else if (r < 6) {
+            cmd(RM_OP_ABORT, f, count, 0, 0, 0);
+        } else if (r < 7) {
+            cmd(RM_OP_QUERY, f, count, 0, 0, 0);
+        } else if (r < 8) {
+            cmd(RM_OP_CLEAR_FAULT, f, count, 0, 0, 0);
+        } else if (r < 10) {
+            cmd(RM_OP_SET_TARGET_ALL, f, count, 0, 0, (rand() % 2001 - 1000) * (RM_Y_ONE / 4000));
+        } else if (r < 11) {
+            cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_TIMEOUT_US, 1000 + rand() % 8000);
+        } else if (r < 40) {
+            now += (uint32_t)(rand() % 3000);
+            tick(now, segs, (size_t)(1 + rand() % 40));
+            check_indexes(now, 1);
+            continue;
+        } else if (r < 80) {
+            for (int k = 0; k < 8; k++) { /* measurements for channels awaiting one (some lost, some late) */
+                const uint16_t c = (uint16_t)(rand() % nch);
+                if (core.ch[c].state == RM_STATE_AWAIT_MEASUREMENT || core.ch[c].state == RM_STATE_HOLD) {
+                    const int32_t y = rand() % 200 == 0 ? RM_SENSOR_LOST : (rand() % 2001 - 1000) * (RM_Y_ONE / 4000);
+                    rm_core_on_measurement(&core, now, c, y);
+                }
+            }
+        } else {
+            rm_core_pop_status(&core, sts, (size_t)(rand() % 9));
+        }
+        check_indexes(now, 0);
+    }
+    rm_node_summary_t sum;
+    rm_core_summary(&core, &sum);
+    printf("# indexes: %u channels, end: idle %u active %u holding %u faulted %u\n", (unsigned)nch,
+           (unsigned)sum.idle, (unsigned)sum.active, (unsigned)sum.holding, (unsigned)sum.faulted);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -564,7 +654,7 @@ int main(void)
         cmocka_unit_test(test_stop),              cmocka_unit_test(test_bad_commands),
         cmocka_unit_test(test_scheduler_fair),    cmocka_unit_test(test_status_dirty),
         cmocka_unit_test(test_status_policy), cmocka_unit_test(test_start_after_abort),
-        cmocka_unit_test(test_node_on_plants),
+        cmocka_unit_test(test_node_on_plants),    cmocka_unit_test(test_indexes_match_recount),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
