@@ -3,6 +3,12 @@
 Each command module defines ``NAME`` (the sub-command), ``HELP`` (one line), ``add_arguments(parser)``
 and ``run(args) -> int``; optionally ``EPILOG`` (text after the options in ``--help``). Adding a module to ``remnant/commands/`` adds the command; nothing else
 changes (modules whose name starts with ``_`` are helpers, not commands).
+
+Errors are one line on stderr (``remnant: error: ...``), never a traceback. Exit 2: the command
+line itself is wrong (unknown option, a value out of range, bad syntax, an unsupported format),
+found before anything is opened or sent. Exit 1: a valid request that the system could not carry
+out (a missing or unwritable file, no such bus, a node that does not answer or rejects it).
+Option values are checked by the argparse types of :mod:`remnant.argtypes`.
 """
 from __future__ import annotations
 
@@ -20,7 +26,7 @@ def command_modules() -> list[str]:
 
 
 class CliError(Exception):
-    """An error for the user: printed as ``remnant: error: ...`` with exit code 2, no traceback."""
+    """A usage error: printed as ``remnant: error: ...`` with exit code 2, no traceback."""
 
     exit_code = 2
 
@@ -31,8 +37,21 @@ class CliFailure(CliError):
     exit_code = 1
 
 
+def one_line(text: str) -> str:
+    """``text`` on one line (a child's output or a library message may hold several)."""
+    return " | ".join(ln.strip() for ln in str(text).strip().splitlines() if ln.strip())
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are :class:`CliError` (one line, exit 2, printed by
+    :func:`main`) instead of the usage text and ``sys.exit``."""
+
+    def error(self, message: str) -> None:
+        raise CliError(f"{message} (see {self.prog} --help)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="remnant", description=__doc__.splitlines()[0])
+    parser = Parser(prog="remnant", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in command_modules():
         mod = importlib.import_module(f"remnant.commands.{name}")
@@ -45,12 +64,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
+    try:  # argtypes raise CliFailure (a file the system refuses) from inside parse_args
+        args = build_parser().parse_args(argv)
         return int(args._run(args) or 0)
     except CliError as exc:
-        print(f"remnant: error: {exc}", file=sys.stderr)
+        print(f"remnant: error: {one_line(exc)}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:  # the last resort for the system refusing something: no traceback
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"remnant: error: {one_line(exc.strerror or exc)}{where}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from remnant.cli import CliError
+from remnant.cli import CliError, CliFailure
 from remnant.wire import PARAMS, REMNANT_SCALE, VOLT_SCALE, StopReason
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,7 +46,7 @@ def find_node_binary(explicit: str | None) -> Path:
     for c in cands:
         if c.is_file() and os.access(c, os.X_OK):
             return c.resolve()
-    raise CliError(f"node binary not found ({', '.join(map(str, cands))}): build it with "
+    raise CliFailure(f"node binary not found ({', '.join(map(str, cands))}): build it with "
                    "scripts/setup, or pass --node-binary / set $REMNANT_NODE")
 
 
@@ -94,9 +94,9 @@ class Managed:
             if line in self.text():
                 return
             if not self.alive():
-                raise CliError(f"{self.name} exited ({self.p.returncode}): {self.text()[-1500:]}")
+                raise CliFailure(f"{self.name} exited ({self.p.returncode}): {self.text()[-1500:]}")
             time.sleep(0.05)
-        raise CliError(f"{self.name} not ready within {timeout:g} s: {self.text()[-1500:]}")
+        raise CliFailure(f"{self.name} not ready within {timeout:g} s: {self.text()[-1500:]}")
 
     def stop(self, grace: float = 5.0) -> int | None:
         stop_group(self.p, grace)
@@ -158,15 +158,15 @@ def build_table(cfg: DemoConfig, say) -> Path | None:
                                     f"{cfg.a_max:g}", "-o", str(path)),
                        capture_output=True, text=True, timeout=300)
     if r.returncode != 0:
-        raise CliError(f"remnant table build failed: {r.stderr.strip() or r.stdout.strip()}")
+        raise CliFailure(f"remnant table build failed: {r.stderr.strip() or r.stdout.strip()}")
     say(f"table: {path} ({path.stat().st_size} bytes)")
     return path
 
 
 def run_demo(cfg: DemoConfig) -> DemoResult:
-    from remnant import shapes
+    from remnant import params, shapes
     from remnant.can.bus import check_interface, open_bus
-    from remnant.can.client import NodeClient, operator_filters
+    from remnant.can.client import TARGET_MAX, TARGET_MIN, NodeClient, operator_filters
     from remnant.can.codec import protocol
     from remnant.commands._operator import LAWS
 
@@ -174,14 +174,26 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
         if not cfg.quiet:
             print(f"[run] {msg}", flush=True)
 
+    # everything the command line decides is checked before the bus, the binary and the files
     if cfg.law not in LAWS:
         raise CliError(f"unknown law {cfg.law!r} ({', '.join(sorted(LAWS))})")
+    try:
+        rows_cols = shapes.grid_shape(cfg.channels)
+        n, m = shapes.parse_mode(cfg.zernike)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    targets = shapes.zernike_map(n, m, *rows_cols, amplitude=cfg.amplitude, offset=cfg.offset)
+    if not (TARGET_MIN <= targets.min() and targets.max() <= TARGET_MAX):
+        raise CliError(f"the shape leaves [-2, 2): min {targets.min():g}, max {targets.max():g} "
+                       "(lower --amplitude or --offset)")
+    if cfg.measurement_timeout_ms is not None:
+        params.to_raw(PARAMS["timeout_us"], round(cfg.measurement_timeout_ms * 1000))
     check_interface(cfg.bus)
     binary = find_node_binary(cfg.node_binary)
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    rows_cols = shapes.grid_shape(cfg.channels)
-    n, m = shapes.parse_mode(cfg.zernike)
-    targets = shapes.zernike_map(n, m, *rows_cols, amplitude=cfg.amplitude, offset=cfg.offset)
+    try:
+        cfg.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliFailure(f"cannot create {cfg.out}: {exc.strerror or exc}") from None
     procs: list[Managed] = []
     proto = protocol()
     t_start = time.monotonic()
@@ -212,9 +224,9 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
                      str(cfg.channels), "-v"]
         if table is not None:
             node_argv += ["--table", str(table)]
-        if cfg.tick_us:
+        if cfg.tick_us is not None:
             node_argv += ["--tick-us", str(cfg.tick_us)]
-        if cfg.amplifiers:
+        if cfg.amplifiers is not None:
             node_argv += ["--amplifiers", str(cfg.amplifiers)]
         bus = open_bus(cfg.bus, can_filters=operator_filters(proto, [cfg.node]), rcvbuf=8 << 20)
         client = NodeClient(bus, channel_name=cfg.bus, proto=proto, timeout=1.0)
@@ -224,7 +236,7 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
         end = time.monotonic() + 10
         while hb is None:
             if not node.alive():
-                raise CliError(f"remnant-node exited ({node.p.returncode}): {node.text()[-1500:]}")
+                raise CliFailure(f"remnant-node exited ({node.p.returncode}): {node.text()[-1500:]}")
             try:
                 hb = client.heartbeat(cfg.node, timeout=0.5)
             except CliError:
@@ -267,7 +279,7 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
                 break
             for p in procs:
                 if not p.alive():
-                    raise CliError(f"{p.name} died ({p.p.returncode}): {p.text()[-1500:]}")
+                    raise CliFailure(f"{p.name} died ({p.p.returncode}): {p.text()[-1500:]}")
             if time.monotonic() - last_print > 2.0:
                 say(f"{time.monotonic() - t_go:.1f} s: {active} channels active")
                 last_print = time.monotonic()

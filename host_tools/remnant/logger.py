@@ -1,7 +1,8 @@
 """The bus logger: every frame on the bus to a python-can log file, nothing dropped unnoticed.
 
 The writer is chosen by the file suffix (python-can's ``can.Logger``: ``.blf .asc .log``
-(candump) ``.csv .trc .txt .mf4``, optionally ``.gz``); ``rotate_mb`` uses
+(candump) ``.txt``, ``.gz`` of the text ones; `remnant log` refuses the formats that lose CAN FD
+frames or flags); ``rotate_mb`` uses
 ``can.SizedRotatingLogger``. Frames are read with ``recvmsg`` straight from the socket python-can
 opened (CAN FD, a large receive buffer) with two ancillary fields: the kernel receive timestamp
 (SO_TIMESTAMPNS) and the socket's drop counter (SO_RXQ_OVFL: frames the kernel discarded

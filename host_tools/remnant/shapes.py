@@ -18,6 +18,9 @@ from pathlib import Path
 import numpy as np
 
 
+ZERNIKE_N_MAX = 40
+
+
 def grid_shape(channels: int) -> tuple[int, int]:
     """The most square ``rows x cols`` grid with exactly ``channels`` cells (rows <= cols)."""
     if channels < 1:
@@ -101,5 +104,7 @@ def parse_mode(text: str) -> tuple[int, int]:
         n, m = int(n_s), int(m_s)
     except ValueError:
         raise ValueError(f"Zernike mode must be 'n,m' (e.g. 2,0), got {text!r}") from None
+    if n > ZERNIKE_N_MAX:  # the factorials of higher orders overflow a float
+        raise ValueError(f"Zernike order n={n} above {ZERNIKE_N_MAX}")
     zernike_radial(n, m, np.zeros(1))
     return n, m

@@ -145,7 +145,7 @@ def test_start_stop_abort(node, cmd, op, capsys):
 
 def test_rejection_is_a_clear_error(node, capsys):
     r, chan = node
-    assert cli(chan, "start", "--channel", "300") == 2
+    assert cli(chan, "start", "--channel", "300") == 1  # the node rejects it: runtime
     assert "rejected START: BAD_CHANNEL (detail 300)" in capsys.readouterr().err
 
 
@@ -219,7 +219,7 @@ def test_no_answer(capsys):
     r.start()
     try:
         t0 = time.monotonic()
-        assert cli(chan, "start", "--node", "0") == 2
+        assert cli(chan, "start", "--node", "0") == 1  # runtime: the node is silent
         assert time.monotonic() - t0 < 2.0
         assert f"no answer from node 0 on {chan} within 0.5 s" in capsys.readouterr().err
     finally:
@@ -229,7 +229,7 @@ def test_no_answer(capsys):
 
 @pytest.mark.parametrize("cmd", [["plant"], ["log", "-o", "x.blf"], ["status"], ["run"]])
 def test_missing_bus_is_a_clear_error(cmd, capsys):
-    assert main([cmd[0], "--bus", "nosuchcan9", *cmd[1:]]) == 2
+    assert main([cmd[0], "--bus", "nosuchcan9", *cmd[1:]]) == 1  # runtime: no such bus
     err = capsys.readouterr().err
     assert "remnant: error:" in err and "nosuchcan9" in err
     assert ("does not exist" in err) or ("no SocketCAN" in err)
@@ -322,7 +322,7 @@ def test_get_unknown_parameter_and_nothing_to_get(node, capsys):
 
 def test_get_rejected_channel_is_a_clear_error(node, capsys):
     r, chan = node
-    assert cli(chan, "get", "--param", "tol", "--channel", "300") == 2
+    assert cli(chan, "get", "--param", "tol", "--channel", "300") == 1
     assert "rejected GET_PARAM tol: BAD_CHANNEL (detail 300)" in capsys.readouterr().err
 
 

@@ -203,4 +203,4 @@ def test_plant_a_max_outside_the_schema_limit_is_a_clear_error(a_max, capsys):
     from remnant.wire import A_MAX_LIMIT_V
 
     assert main(["plant", "--a-max", a_max, "--bus", "nosuchcan9"]) == 2
-    assert f"outside [1, {A_MAX_LIMIT_V}] V" in capsys.readouterr().err
+    assert f"--a-max: {a_max} is not a finite number in [1, {A_MAX_LIMIT_V}]" in capsys.readouterr().err

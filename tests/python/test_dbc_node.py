@@ -54,7 +54,7 @@ def test_node0_dbc_equals_the_committed_one(capsys):
 @pytest.mark.parametrize("node", ["-1", str(wire.MAX_NODES)])
 def test_bad_node_is_a_clear_error(node, capsys):
     assert main(["dbc", "--node", node]) == 2
-    assert f"out of range 0..{wire.MAX_NODES - 1}" in capsys.readouterr().err
+    assert f"--node: {node} is not in 0..{wire.MAX_NODES - 1}" in capsys.readouterr().err
 
 
 def test_unwritable_output_is_a_runtime_failure(tmp_path, capsys):

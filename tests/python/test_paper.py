@@ -86,19 +86,19 @@ def test_paper_with_noise_and_weight_file(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "argv, message",
+    "argv, code, message",
     [
-        (["--weights", "missing.npy"], "no such file"),
-        (["--samples", "0"], "--samples"),
-        (["--tol", "-1"], "--tol"),
-        (["--max-iter", "0"], "--max-iter"),
-        (["--noise", "-0.1"], "--noise"),
-        (["--n", "1"], "--n"),
+        (["--weights", "missing.npy"], 1, "no such file"),  # runtime: the file is not there
+        (["--samples", "0"], 2, "--samples"),
+        (["--tol", "-1"], 2, "--tol"),
+        (["--max-iter", "0"], 2, "--max-iter"),
+        (["--noise", "-0.1"], 2, "--noise"),
+        (["--n", "1"], 2, "--n"),
     ],
 )
-def test_paper_bad_options(tmp_path, capsys, argv, message):
+def test_paper_bad_options(tmp_path, capsys, argv, code, message):
     rc = main(["paper", "--out", str(tmp_path / "o"), "--no-progress", *argv])
-    assert rc == 2
+    assert rc == code
     err = capsys.readouterr().err
     assert err.startswith("remnant: error:") and message in err
 
@@ -131,8 +131,8 @@ def test_paper_progress_bar_and_bad_out(tmp_path, capsys):
     capsys.readouterr()
     afile = tmp_path / "file"
     afile.write_text("x")
-    assert main(["paper", "--samples", "2", "--n", "50", "--out", str(afile), "--no-progress"]) == 2
-    assert "--out" in capsys.readouterr().err
+    assert main(["paper", "--samples", "2", "--n", "50", "--out", str(afile), "--no-progress"]) == 1
+    assert f"cannot write into {afile}: not a directory" in capsys.readouterr().err
 
 
 def test_paper_model_mismatch(tmp_path):
@@ -143,4 +143,4 @@ def test_paper_model_mismatch(tmp_path):
     assert data["weights"]["kind"] == "gaussian" and data["model"]["kind"] == "uniform"
     # the gains come from the model: uniform n = 200 has lambda_max = 2 / (2 * 100 / 20100 / 4)
     assert data["plant"]["lambda_max_V"] == pytest.approx(2 / (2 * 100 / 20100 / 4.0))
-    assert main(["paper", "--model", "nope.npy", "--out", str(out), "--no-progress"]) == 2
+    assert main(["paper", "--model", "nope.npy", "--out", str(out), "--no-progress"]) == 1

@@ -157,7 +157,7 @@ def test_cli_build_and_info(tmp_path, capsys):
     bad = tmp_path / "bad.bin"
     bad.write_bytes(out.read_bytes()[:-1])
     assert main(["table", "info", str(bad)]) == 1
-    assert main(["table", "build", "--weights", str(tmp_path / "missing.npy"), "-o", str(out)]) == 2
+    assert main(["table", "build", "--weights", str(tmp_path / "missing.npy"), "-o", str(out)]) == 1
 
 
 def test_cli_uniform_from_sim(tmp_path):

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from remnant.cli import CliError
+from remnant.cli import CliFailure
 from remnant.wire import BASE_MASK
 
 # struct canfd_frame { canid_t can_id; __u8 len; __u8 flags; __u8 __res0; __u8 __res1; __u8 data[64]; }
@@ -37,7 +37,7 @@ CAN_SFF_MASK = 0x7FF
 SO_RXQ_OVFL = 40  # include/uapi/asm-generic/socket.h
 
 
-class BusOpenError(CliError):
+class BusOpenError(CliFailure):
     """The CAN interface cannot be opened (no SocketCAN, no such interface, not CAN FD)."""
 
 

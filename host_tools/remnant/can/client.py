@@ -16,18 +16,18 @@ from typing import Iterable, Sequence
 from remnant import params
 from remnant.can.bus import TxStats, kernel_filters, send_message
 from remnant.can.codec import Protocol, protocol
-from remnant.cli import CliError
+from remnant.cli import CliError, CliFailure
 from remnant.wire import AFRAC_SCALE, FIELDS, REMNANT_SCALE, VOLT_SCALE, Opcode
 
 TARGET_MIN, TARGET_MAX = (v * REMNANT_SCALE for v in (FIELDS["SetTargets"]["Target"].min_raw,
                                                        FIELDS["SetTargets"]["Target"].max_raw))
 
 
-class NoAnswer(CliError):
+class NoAnswer(CliFailure):
     pass
 
 
-class Rejected(CliError):
+class Rejected(CliFailure):
     def __init__(self, text: str, result: int, detail: int) -> None:
         super().__init__(text)
         self.result = result

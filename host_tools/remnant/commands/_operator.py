@@ -7,46 +7,68 @@ import argparse
 import os
 from contextlib import contextmanager
 
+from remnant.argtypes import float_in, int_in, seconds
+from remnant.can.client import TARGET_MAX, TARGET_MIN
 from remnant.cli import CliError
 from remnant.wire import FIELDS, MAX_NODES, Law
 
 CHANNEL_MAX = FIELDS["NodeCommand"]["ChannelFirst"].max_raw  # channels are local to the node
+CHANNELS_MAX = FIELDS["Heartbeat"]["Channels"].max_raw  # channels of one node
 
 #: CLI names of the laws: the schema's, lower case (``safe_secant``, also ``safe-secant``).
 LAWS = {**{law.name.lower(): law for law in Law}, **{law.name.lower().replace("_", "-"): law for law in Law}}
+
+node_number = int_in(0, MAX_NODES - 1)
+channel_number = int_in(0, CHANNEL_MAX)
+channels_count = int_in(1, CHANNELS_MAX)
+target = float_in(TARGET_MIN, TARGET_MAX)  # remnant, normalized full scale
+
+
+def zernike_mode(text: str) -> tuple[int, int]:
+    """``N,M`` of an existing Zernike mode."""
+    from remnant import shapes
+
+    try:
+        return shapes.parse_mode(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def channel_span(text: str) -> tuple[int, int]:
+    """``FIRST-LAST`` (inclusive, local channels) as (first, count)."""
+    try:
+        a, b = (int(v) for v in text.split("-"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not FIRST-LAST, e.g. 0-15") from None
+    if not 0 <= a <= b <= CHANNEL_MAX:
+        raise argparse.ArgumentTypeError(f"{text} is not a range FIRST <= LAST in 0..{CHANNEL_MAX}")
+    return a, b - a + 1
 
 
 def add_bus_args(p: argparse.ArgumentParser, *, node: bool = True) -> None:
     p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"),
                    help="CAN FD interface (default $REMNANT_BUS or vcan0)")
     if node:
-        p.add_argument("--node", type=int, default=0, help=f"node number 0..{MAX_NODES - 1} (default 0)")
-    p.add_argument("--timeout", type=float, default=0.5,
+        p.add_argument("--node", type=node_number, default=0,
+                       help=f"node number 0..{MAX_NODES - 1} (default 0)")
+    p.add_argument("--timeout", type=seconds, default=0.5,
                    help="seconds to wait for the node's answer (default 0.5)")
     p.add_argument("--interface", default="socketcan", help=argparse.SUPPRESS)
 
 
 def add_channel_args(p: argparse.ArgumentParser, *, required: bool = False) -> None:
     g = p.add_mutually_exclusive_group(required=required)
-    g.add_argument("--channel", type=int, help="one channel (local to the node)")
-    g.add_argument("--channels", help="range FIRST-LAST (inclusive), e.g. 0-15")
+    g.add_argument("--channel", type=channel_number, help="one channel (local to the node)")
+    g.add_argument("--channels", type=channel_span, help="range FIRST-LAST (inclusive), e.g. 0-15")
     g.add_argument("--all", action="store_true", help="every channel of the node (default)")
 
 
 def channel_range(args) -> tuple[int, int]:
     """(first, count) of the selected channels; count 0 = all."""
     if getattr(args, "channel", None) is not None:
-        if not 0 <= args.channel <= CHANNEL_MAX:
-            raise CliError(f"channel {args.channel} out of range 0..{CHANNEL_MAX}")
         return args.channel, 1
     if getattr(args, "channels", None):
-        try:
-            a, b = (int(v) for v in args.channels.split("-"))
-        except ValueError:
-            raise CliError(f"--channels must be FIRST-LAST, got {args.channels!r}") from None
-        if not 0 <= a <= b <= CHANNEL_MAX:
-            raise CliError(f"bad channel range {args.channels}")
-        return a, b - a + 1
+        return args.channels
     return 0, 0
 
 

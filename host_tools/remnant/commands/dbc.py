@@ -11,16 +11,17 @@ from __future__ import annotations
 
 import sys
 
+from remnant.argtypes import output_file
 from remnant.cli import CliFailure
-from remnant.commands._operator import check_node
+from remnant.commands._operator import check_node, node_number
 
 NAME = "dbc"
 HELP = "write the protocol's DBC with node N's identifiers (decode a node's capture without a mask)"
 
 
 def add_arguments(p):
-    p.add_argument("--node", type=int, required=True, help="node number whose identifiers to use")
-    p.add_argument("-o", "--output", default="-", help="output file (default - = stdout)")
+    p.add_argument("--node", type=node_number, required=True, help="node number whose identifiers to use")
+    p.add_argument("-o", "--output", type=output_file, default="-", help="output file (default - = stdout)")
 
 
 def node_dbc(node: int) -> str:

@@ -6,7 +6,7 @@
 """
 from remnant import params
 from remnant.cli import CliError
-from remnant.commands._operator import add_bus_args, channel_range, connect
+from remnant.commands._operator import add_bus_args, channel_number, channel_range, connect
 
 NAME = "get"
 HELP = "read parameters of a node or channel back (GET_PARAM), with their units"
@@ -18,7 +18,7 @@ def add_arguments(p):
     p.add_argument("--param", action="append", default=[], metavar="NAME",
                    help="parameter to read (repeatable; list below)")
     p.add_argument("--all", action="store_true", help="every parameter")
-    p.add_argument("--channel", type=int, default=0,
+    p.add_argument("--channel", type=channel_number, default=0,
                    help="channel of the channel parameters (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON lines")
 

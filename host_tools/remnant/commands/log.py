@@ -1,6 +1,6 @@
 """``remnant log``: log every frame of the bus to a file (format by suffix), report drops.
 
-    remnant log --bus vcan0 -o run.blf            (also .asc, .log = candump, .csv, .trc, .gz)
+    remnant log --bus vcan0 -o run.blf            (also .asc, .log = candump, .txt; .asc/.log/.txt.gz)
     remnant log --bus vcan0 -o run.blf --rotate-mb 50
 
 Prints ``remnant log ready`` once it listens; stops on SIGTERM/SIGINT, --duration or --count and
@@ -9,32 +9,65 @@ kernel dropped frames.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 
-from remnant.cli import CliError
+from remnant.argtypes import count, duration, float_in, output_file
 
 NAME = "log"
-HELP = "log every CAN frame of the bus to a .blf/.asc/.log file and report dropped frames"
-SUFFIXES = (".blf", ".asc", ".log", ".csv", ".trc", ".txt", ".mf4")
+HELP = "log every CAN frame of the bus to a .blf/.asc/.log/.txt file and report dropped frames"
+# python-can writers that keep CAN FD frames whole (FDF, BRS, ESI, 64 bytes; checked by
+# tests/python/test_cli_bad_inputs.py); .gz compresses the text ones.
+FD_SUFFIXES = (".blf", ".asc", ".log", ".txt")
+GZ_SUFFIXES = (".asc", ".log", ".txt")
+NOT_FD = {".csv": "python-can's CSV has no FD flags", ".trc": "python-can's TRC writer drops FD frames",
+          ".mf4": "python-can's MF4 writer needs asammdf, not installed"}
+
+
+def _has_asammdf() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("asammdf") is not None
+
+
+def log_file(text: str) -> str:
+    """An output file whose suffix names a format that python-can writes CAN FD frames in."""
+    low = text.lower()
+    gz = low.endswith(".gz")
+    name = low[:-3] if gz else low
+    suffix = os.path.splitext(name)[1]
+    if suffix == ".mf4" and not gz and _has_asammdf():
+        return output_file(text)
+    ok = GZ_SUFFIXES if gz else FD_SUFFIXES
+    if suffix not in ok:
+        why = NOT_FD.get(suffix, "unknown format")
+        if gz and suffix in FD_SUFFIXES:
+            why = f"python-can cannot gzip {suffix}"
+        raise argparse.ArgumentTypeError(
+            f"cannot log CAN FD to {text} ({why}); use {', '.join(FD_SUFFIXES)} or "
+            f"{', '.join(s + '.gz' for s in GZ_SUFFIXES)}")
+    return output_file(text)
 
 
 def add_arguments(p):
     p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
-    p.add_argument("-o", "--output", required=True, help="log file; the suffix picks the format")
-    p.add_argument("--rotate-mb", type=float, default=0.0, help="start a new file every N MB")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds")
-    p.add_argument("--count", type=int, default=0, help="stop after N frames")
-    p.add_argument("--rcvbuf-mb", type=float, default=32.0, help="socket receive buffer (32 MB)")
-    p.add_argument("--summary-json", help="write the summary as JSON to this file at exit")
+    p.add_argument("-o", "--output", type=log_file, required=True,
+                   help=f"log file; the suffix picks the format: {', '.join(FD_SUFFIXES)} "
+                        f"(or {', '.join(s + '.gz' for s in GZ_SUFFIXES)})")
+    p.add_argument("--rotate-mb", type=float_in(0.0, 1e6), default=0.0,
+                   help="start a new file every N MB (0: never)")
+    p.add_argument("--duration", type=duration, default=0.0, help="stop after S seconds (0: never)")
+    p.add_argument("--count", type=count, default=0, help="stop after N frames (0: never)")
+    p.add_argument("--rcvbuf-mb", type=float_in(0.0, 2047.0, lo_open=True), default=32.0,
+                   help="socket receive buffer (32 MB)")
+    p.add_argument("--summary-json", type=output_file,
+                   help="write the summary as JSON to this file at exit")
 
 
 def run(args):
     from remnant.logger import BusLogger
 
-    name = args.output[:-3] if args.output.endswith(".gz") else args.output
-    if not name.lower().endswith(SUFFIXES):
-        raise CliError(f"unknown log format for {args.output} (use one of {', '.join(SUFFIXES)})")
     lg = BusLogger(args.bus, args.output, rotate_mb=args.rotate_mb,
                    rcvbuf=int(args.rcvbuf_mb * (1 << 20)))
     lg.install_signal_handlers()

@@ -4,26 +4,35 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from remnant.argtypes import float_in, int_in, output_dir, positive_int
+from remnant.commands.plant import LEVELS_MAX
+from remnant.commands.table import weights_source
+
+
+def model_source(text: str) -> str:
+    """``plant`` (the plant's own weights) or a weights source."""
+    return text if text == "plant" else weights_source(text)
+
 NAME = "paper"
 HELP = "Monte Carlo study of the update laws on the paper's plant (table, histogram, transient, JSON)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--weights", default="uniform", metavar="uniform|gaussian|PATH",
+    p.add_argument("--weights", type=weights_source, default="uniform", metavar="uniform|gaussian|PATH",
                    help="plant weights: uniform (the paper, 1/N), gaussian, or an n x n .npy/.csv file "
                         "(default: uniform)")
-    p.add_argument("--model", default="plant", metavar="plant|uniform|gaussian|PATH",
+    p.add_argument("--model", type=model_source, default="plant", metavar="plant|uniform|gaussian|PATH",
                    help="the laws' model (rho', rho^-1, lambda_max): the plant itself (default) or other "
                         "weights, to study model mismatch")
-    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+    p.add_argument("--noise", type=float_in(0.0, 1.0), default=0.0, metavar="SIGMA",
                    help="Gaussian sensor noise sigma, normalized units (default: 0)")
-    p.add_argument("--seed", type=int, default=1, help="seed of the targets, the initial interface and the noise (default: 1)")
-    p.add_argument("--samples", type=int, default=100, help="number of targets (default: 100)")
-    p.add_argument("--tol", type=float, default=1e-3, help="convergence tolerance on |e| (default: 1e-3)")
-    p.add_argument("--max-iter", type=int, default=100, help="iteration cap, measurements per run (default: 100)")
-    p.add_argument("--n", type=int, default=1000,
+    p.add_argument("--seed", type=int_in(0, 2**32 - 1), default=1, help="seed of the targets, the initial interface and the noise (default: 1)")
+    p.add_argument("--samples", type=positive_int, default=100, help="number of targets (default: 100)")
+    p.add_argument("--tol", type=float_in(0.0, 2.0, lo_open=True), default=1e-3, help="convergence tolerance on |e| (default: 1e-3)")
+    p.add_argument("--max-iter", type=positive_int, default=100, help="iteration cap, measurements per run (default: 100)")
+    p.add_argument("--n", type=int_in(2, LEVELS_MAX), default=1000,
                    help="thresholds per axis: n(n+1)/2 relays (default: 1000, N = 500500 as in the paper)")
-    p.add_argument("--out", type=Path, default=Path("out/paper"), help="output directory (default: out/paper)")
+    p.add_argument("--out", type=output_dir, default=Path("out/paper"), help="output directory (default: out/paper)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -31,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from remnant.cli import CliError
+    from remnant.cli import CliError, CliFailure
     from remnant.study import plots, report
     from remnant.study.montecarlo import StudyConfig, StudyError, run_study
 
@@ -45,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise CliError(f"--out {out}: cannot create the directory ({exc.strerror})") from None
+        raise CliFailure(f"--out {out}: cannot create the directory ({exc.strerror})") from None
     if not out.is_dir():
         raise CliError(f"--out {out}: not a directory")
 

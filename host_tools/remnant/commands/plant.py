@@ -9,60 +9,79 @@ with --summary-json PATH).
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 
+from remnant.argtypes import duration, float_in, input_file, int_in, output_file
 from remnant.cli import CliError
-from remnant.wire import A_MAX_LIMIT_V, FIELDS, MAX_NODES
-
-CHANNELS_MAX = FIELDS["Heartbeat"]["Channels"].max_raw
+from remnant.commands._operator import CHANNELS_MAX, channels_count
+from remnant.wire import A_MAX_LIMIT_V, MAX_NODES
+LEVELS_MAX = 8000  # n x n weights per table: 8000 is 512 MB of doubles
+a_max_volts = float_in(1.0, float(A_MAX_LIMIT_V))
 
 NAME = "plant"
 HELP = "run the simulated plant node (Preisach actuators + sensor) for one or more firmware nodes"
 
 
-def parse_nodes(text: str) -> list[int]:
-    try:
-        nodes = sorted({int(v) for v in text.split(",") if v.strip() != ""})
-    except ValueError:
-        raise CliError(f"--nodes must be a comma list of node numbers, got {text!r}") from None
-    if not nodes or any(not 0 <= n < MAX_NODES for n in nodes):
-        raise CliError(f"--nodes must name nodes 0..{MAX_NODES - 1}, got {text!r}")
-    return nodes
+def int_list(lo: int, hi: int, what: str, *, empty: bool = False):
+    """A comma list of whole numbers in ``lo..hi`` (sorted, no duplicates) as an argparse type."""
+
+    def parse(text: str) -> list[int]:
+        try:
+            vals = sorted({int(v) for v in text.split(",") if v.strip() != ""})
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of {what}") from None
+        if (not vals and not empty) or any(not lo <= v <= hi for v in vals):
+            raise argparse.ArgumentTypeError(f"{text!r}: {what} must be {lo}..{hi}")
+        return vals
+
+    parse.__name__ = "list"
+    return parse
+
+
+node_list = int_list(0, MAX_NODES - 1, "node numbers")
 
 
 def add_arguments(p):
     p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
-    p.add_argument("--nodes", default="0", help="firmware nodes served, e.g. 0,1,2,3 (default 0)")
-    p.add_argument("--channels-per-node", type=int, default=256, help="channels of each node (256)")
-    p.add_argument("--levels", type=int, default=2000,
-                   help="Preisach grid n (default 2000: remnant steps 1e-3, within the tolerance)")
-    p.add_argument("--a-max", type=float, default=400.0,
+    p.add_argument("--nodes", type=node_list, default="0", help="firmware nodes served, e.g. 0,1,2,3 (default 0)")
+    p.add_argument("--channels-per-node", type=channels_count, default=256, help="channels of each node (256)")
+    p.add_argument("--levels", type=int_in(2, LEVELS_MAX), default=2000,
+                   help=f"Preisach grid n, 2..{LEVELS_MAX} (default 2000: remnant steps 1e-3, "
+                        "within the tolerance)")
+    p.add_argument("--a-max", type=a_max_volts, default=400.0,
                    help=f"saturation amplitude in V, 1..{A_MAX_LIMIT_V} (400); drive fractions "
                         "from the nodes are fractions of it (the node's table A_max)")
     p.add_argument("--weights", choices=("uniform", "gaussian"), default="uniform")
-    p.add_argument("--weights-file", action="append", default=[], metavar="PATH",
+    p.add_argument("--weights-file", type=input_file, action="append", default=[], metavar="PATH",
                    help="weight matrix (.npy/.csv, remnant.weights) as a table; repeat for several "
                         "(channel %% K); resampled to --levels")
-    p.add_argument("--tables", type=int, default=1, help="number of weight tables (channel %% K)")
-    p.add_argument("--gain-spread", type=float, default=0.05, help="per-channel gain 1 +- s (0.05)")
-    p.add_argument("--offset-spread", type=float, default=0.0, help="per-channel offset +- s")
-    p.add_argument("--noise", type=float, default=1e-4, help="sensor noise sigma (FS, 1e-4)")
-    p.add_argument("--coupling", type=float, default=0.0, help="neighbour coupling fraction")
-    p.add_argument("--interface-depth", type=int, default=6,
+    p.add_argument("--tables", type=int_in(1, 64), default=1, help="number of weight tables (channel %% K)")
+    p.add_argument("--gain-spread", type=float_in(0.0, 1.0, hi_open=True), default=0.05,
+                   help="per-channel gain 1 +- s, 0 <= s < 1 (0.05)")
+    p.add_argument("--offset-spread", type=float_in(0.0, 1.0), default=0.0,
+                   help="per-channel offset +- s, 0..1 FS (0)")
+    p.add_argument("--noise", type=float_in(0.0, 1.0), default=1e-4, help="sensor noise sigma (FS, 1e-4)")
+    p.add_argument("--coupling", type=float_in(0.0, 1.0, hi_open=True), default=0.0,
+                   help="neighbour coupling fraction, 0 <= c < 1 (0)")
+    p.add_argument("--interface-depth", type=int_in(0, 1000), default=6,
                    help="random initial interface depth (0: start at negative saturation)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--sensor-lost", default="", help="global channels whose sensor reports lost")
-    p.add_argument("--bitrate", type=float, default=1_000_000, help="nominal bit rate (1e6)")
-    p.add_argument("--data-bitrate", type=float, default=5_000_000, help="data bit rate (5e6)")
+    p.add_argument("--seed", type=int_in(0, 2**32 - 1), default=1)
+    p.add_argument("--sensor-lost", type=int_list(0, MAX_NODES * CHANNELS_MAX - 1, "global channels", empty=True),
+                   default="", help="global channels whose sensor reports lost")
+    p.add_argument("--bitrate", type=float_in(1e3, 1e6), default=1_000_000,
+                   help="nominal bit rate, 1e3..1e6 (1e6)")
+    p.add_argument("--data-bitrate", type=float_in(1e3, 20e6), default=5_000_000,
+                   help="data bit rate, 1e3..20e6 (5e6)")
     p.add_argument("--unpaced", action="store_true", help="answer at vcan speed (no pacing)")
     p.add_argument("--no-account-all", action="store_true",
                    help="account only DriveSegments + own frames for bus time (no second socket)")
     p.add_argument("--no-ramp-delay", action="store_true",
                    help="answer measurements at once instead of after the segment's ramp (|dV|/slew)")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0: never)")
-    p.add_argument("--stats-interval", type=float, default=0.0, help="print stats every S s")
-    p.add_argument("--summary-json", help="write the summary as JSON to this file at exit")
+    p.add_argument("--duration", type=duration, default=0.0, help="stop after S seconds (0: never)")
+    p.add_argument("--stats-interval", type=duration, default=0.0, help="print stats every S s")
+    p.add_argument("--summary-json", type=output_file, help="write the summary as JSON to this file at exit")
 
 
 def run(args):
@@ -71,12 +90,13 @@ def run(args):
     from remnant.can.pacing import BusClock
     from remnant.plant_node import PlantConfig, PlantNode, PlantServer, build_plant, plant_filters
 
-    nodes = parse_nodes(args.nodes)
-    if not 1.0 <= args.a_max <= A_MAX_LIMIT_V:
-        raise CliError(f"--a-max {args.a_max:g} outside [1, {A_MAX_LIMIT_V}] V")
+    nodes = args.nodes
+    total = len(nodes) * args.channels_per_node
+    if any(ch >= total for ch in args.sensor_lost):
+        raise CliError(f"--sensor-lost names channels beyond the plant's {total}")
+    if args.data_bitrate < args.bitrate:
+        raise CliError(f"--data-bitrate {args.data_bitrate:g} below --bitrate {args.bitrate:g}")
     check_interface(args.bus)  # before building the plant: a missing bus fails at once
-    if not 1 <= args.channels_per_node <= CHANNELS_MAX:
-        raise CliError(f"--channels-per-node must be 1..{CHANNELS_MAX}")
     cfg = PlantConfig(nodes=nodes, channels_per_node=args.channels_per_node, levels=args.levels,
                       a_max=args.a_max, weights=args.weights, tables=args.tables,
                       gain_spread=args.gain_spread, offset_spread=args.offset_spread,
@@ -89,7 +109,7 @@ def run(args):
     except (ValueError, TypeError) as exc:
         raise CliError(f"bad plant configuration: {exc}") from None
     proto = protocol()
-    lost = {int(v) for v in args.sensor_lost.split(",") if v.strip()}
+    lost = set(args.sensor_lost)
     server = PlantServer(plant, nodes=nodes, channels_per_node=args.channels_per_node,
                          a_max=args.a_max, proto=proto, sensor_lost=lost)
     bus = open_bus(args.bus, can_filters=plant_filters(proto, nodes), rcvbuf=4 << 20)

@@ -8,6 +8,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from remnant.argtypes import finite, float_in, int_in, output_dir, seconds
+from remnant.commands._operator import channels_count, node_number, zernike_mode
 from remnant.wire import PARAMS, Law
 
 NAME = "run"
@@ -16,19 +18,20 @@ HELP = "the demo: node + plant on vcan, set a Zernike shape, converge, summary a
 
 def add_arguments(p):
     p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
-    p.add_argument("-o", "--out", default="out/run", help="output folder (default out/run)")
-    p.add_argument("--node", type=int, default=0, help="node number (default 0)")
-    p.add_argument("--channels", type=int, default=256, help="channels of the node (256)")
+    p.add_argument("-o", "--out", type=output_dir, default="out/run", help="output folder (default out/run)")
+    p.add_argument("--node", type=node_number, default=0, help="node number (default 0)")
+    p.add_argument("--channels", type=channels_count, default=256, help="channels of the node (256)")
     p.add_argument("--node-binary", help="remnant-node (default $REMNANT_NODE or "
                    "build/firmware/port/linux/remnant-node)")
-    p.add_argument("--tick-us", type=int, help="node control period (node default)")
-    p.add_argument("--amplifiers", type=int, help="node amplifiers (node default)")
+    p.add_argument("--tick-us", type=int_in(50, 1_000_000),
+                   help="node control period, 50..1000000 us (node default)")
+    p.add_argument("--amplifiers", type=int_in(1, 1024), help="node amplifiers, 1..1024 (node default)")
     p.add_argument("--law", default="safe_secant", choices=[law.name.lower() for law in Law])
-    p.add_argument("--zernike", default="2,0", help="target mode n,m (default 2,0)")
-    p.add_argument("--amplitude", type=float, default=0.1, help="mode amplitude (0.1)")
-    p.add_argument("--offset", type=float, default=0.1, help="target offset (0.1)")
-    p.add_argument("--timeout", type=float, default=120.0, help="seconds to converge (120)")
-    p.add_argument("--measurement-timeout-ms", type=float, default=None,
+    p.add_argument("--zernike", type=zernike_mode, default="2,0", help="target mode n,m (default 2,0)")
+    p.add_argument("--amplitude", type=finite, default=0.1, help="mode amplitude (0.1)")
+    p.add_argument("--offset", type=finite, default=0.1, help="target offset (0.1)")
+    p.add_argument("--timeout", type=seconds, default=120.0, help="seconds to converge (120)")
+    p.add_argument("--measurement-timeout-ms", type=float_in(0.0, lo_open=True), default=None,
                    help="node's measurement timeout in ms (default: the node's, "
                         f"{PARAMS['timeout_us'].default / 1000:g} ms)")
     p.add_argument("--unpaced", action="store_true", help="plant at vcan speed")
@@ -37,12 +40,21 @@ def add_arguments(p):
                    help="extra argument for `remnant plant` (repeatable), e.g. --plant-arg=--coupling=0.02")
 
 
+def check_plant_args(plant_args: list[str]) -> None:
+    """The --plant-arg values, checked by `remnant plant`'s own parser now, not once the plant
+    starts (its one-line usage error, exit 2)."""
+    from remnant.cli import build_parser
+
+    build_parser().parse_args(["plant", *plant_args])
+
+
 def run(args):
     from remnant.demo import DemoConfig, print_summary, run_demo
 
+    check_plant_args(args.plant_arg)
     cfg = DemoConfig(bus=args.bus, out=Path(args.out), node=args.node, channels=args.channels,
                      node_binary=args.node_binary, tick_us=args.tick_us, amplifiers=args.amplifiers,
-                     law=args.law, zernike=args.zernike, amplitude=args.amplitude,
+                     law=args.law, zernike="{},{}".format(*args.zernike), amplitude=args.amplitude,
                      offset=args.offset, timeout=args.timeout, unpaced=args.unpaced,
                      log=args.log, plant_args=list(args.plant_arg),
                      measurement_timeout_ms=args.measurement_timeout_ms)

@@ -9,7 +9,7 @@
 """
 from remnant import params
 from remnant.cli import CliError
-from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect
+from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect, target
 from remnant.wire import REMNANT_SCALE
 
 NAME = "set"
@@ -23,7 +23,7 @@ to the node; read them back with `remnant get`."""
 def add_arguments(p):
     add_bus_args(p)
     add_channel_args(p)
-    p.add_argument("--target", type=float, help="target remnant in normalized full scale [-2, 2)")
+    p.add_argument("--target", type=target, help="target remnant in normalized full scale [-2, 2)")
     p.add_argument("--law", choices=sorted(LAWS), help="update law of the selected channels")
     p.add_argument("--param", nargs=2, action="append", metavar=("NAME", "VALUE"), default=[],
                    help="SET_PARAM: parameter NAME to VALUE in its unit (list below); repeatable")
@@ -39,12 +39,8 @@ def parse_params(pairs) -> list[tuple[object, int]]:
 
 
 def run(args):
-    from remnant.can.client import TARGET_MAX, TARGET_MIN
-
     if args.target is None and args.law is None and not args.param:
         raise CliError("nothing to set: give --target, --law or --param NAME VALUE")
-    if args.target is not None and not TARGET_MIN <= args.target <= TARGET_MAX:
-        raise CliError(f"target {args.target} outside [-2, 2)")
     settings = parse_params(args.param)
     first, count = channel_range(args)
     with connect(args) as c:

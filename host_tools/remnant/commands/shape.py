@@ -7,8 +7,9 @@
 The layout is a rows x cols grid (channel = row * cols + col); by default the most square grid of
 the node's channel count (from its Heartbeat, or --channels-count): 256 -> 16 x 16.
 """
-from remnant.cli import CliError
-from remnant.commands._operator import add_bus_args, connect
+from remnant.argtypes import finite, input_file
+from remnant.cli import CliError, CliFailure
+from remnant.commands._operator import add_bus_args, channels_count, connect, target, zernike_mode
 
 NAME = "shape"
 HELP = "set every channel's target from a Zernike mode, a flat value or a map file"
@@ -17,20 +18,22 @@ HELP = "set every channel's target from a Zernike mode, a flat value or a map fi
 def add_arguments(p):
     add_bus_args(p)
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--zernike", metavar="N,M", help="Zernike mode (n, m), e.g. 2,0 (defocus)")
-    g.add_argument("--flat", type=float, metavar="VALUE", help="the same target everywhere")
-    g.add_argument("--file", help="map file (.npy or text) with one target per channel")
-    p.add_argument("--amplitude", type=float, default=0.1, help="Zernike amplitude (default 0.1)")
-    p.add_argument("--offset", type=float, default=0.0, help="added to the shape (default 0)")
+    g.add_argument("--zernike", type=zernike_mode, metavar="N,M", help="Zernike mode (n, m), e.g. 2,0 (defocus)")
+    g.add_argument("--flat", type=target, metavar="VALUE", help="the same target everywhere")
+    g.add_argument("--file", type=input_file, help="map file (.npy or text) with one target per channel")
+    p.add_argument("--amplitude", type=finite, default=0.1, help="Zernike amplitude (default 0.1)")
+    p.add_argument("--offset", type=finite, default=0.0, help="added to the shape (default 0)")
     p.add_argument("--outside", choices=("offset", "extend"), default="offset",
                    help="channels outside the unit disk: offset only, or the mode continued")
-    p.add_argument("--channels-count", type=int, help="channels of the node (default: its heartbeat)")
-    p.add_argument("--rows", type=int, help="layout rows (default: most square grid)")
+    p.add_argument("--channels-count", type=channels_count, help="channels of the node (default: its heartbeat)")
+    p.add_argument("--rows", type=channels_count, help="layout rows (default: most square grid)")
     p.add_argument("--start", action="store_true", help="send START afterwards")
 
 
 def targets_for(args, channels: int):
+    """The targets (channel order) and the layout; CliError when the shape does not fit."""
     from remnant import shapes
+    from remnant.can.client import TARGET_MAX, TARGET_MIN
 
     if args.rows:
         if channels % args.rows:
@@ -40,28 +43,31 @@ def targets_for(args, channels: int):
         rows, cols = shapes.grid_shape(channels)
     try:
         if args.zernike:
-            n, m = shapes.parse_mode(args.zernike)
+            n, m = args.zernike
             t = shapes.zernike_map(n, m, rows, cols, amplitude=args.amplitude, offset=args.offset,
                                    outside=args.outside)
         elif args.flat is not None:
             t = shapes.flat_map(channels, args.flat + args.offset)
         else:
             t = shapes.file_map(args.file, channels) + args.offset
-    except (ValueError, OSError) as exc:
+    except OSError as exc:
+        raise CliFailure(f"{args.file}: {exc.strerror or exc}") from None
+    except ValueError as exc:
         raise CliError(str(exc)) from None
+    if t.min() < TARGET_MIN or t.max() > TARGET_MAX:
+        raise CliError(f"shape leaves [-2, 2): min {t.min():g}, max {t.max():g}")
     return t, (rows, cols)
 
 
 def run(args):
-    from remnant.can.client import TARGET_MAX, TARGET_MIN
-
+    # with --channels-count the shape is checked before the bus is opened
+    shape = targets_for(args, args.channels_count) if args.channels_count else None
     with connect(args) as c:
         channels = args.channels_count
-        if not channels:
+        if shape is None:
             channels = int(c.heartbeat(args.node, timeout=max(1.0, args.timeout))["Channels"])
-        t, (rows, cols) = targets_for(args, channels)
-        if t.min() < TARGET_MIN or t.max() > TARGET_MAX:
-            raise CliError(f"shape leaves [-2, 2): min {t.min():g}, max {t.max():g}")
+            shape = targets_for(args, channels)
+        t, (rows, cols) = shape
         c.set_targets(args.node, list(enumerate(float(v) for v in t)))
         print(f"node {args.node}: {channels} targets ({rows}x{cols}), "
               f"min {t.min():+.4f} max {t.max():+.4f}")

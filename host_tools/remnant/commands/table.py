@@ -5,8 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from remnant.cli import CliError
-from remnant.wire import A_MAX_LIMIT_V
+from remnant.argtypes import finite, float_in, input_file, int_in, output_file
+from remnant.cli import CliError, CliFailure
+from remnant.commands.plant import LEVELS_MAX, a_max_volts
 
 NAME = "table"
 HELP = "build or inspect the firmware's Everett table blob (table.bin) from Preisach weights"
@@ -14,21 +15,26 @@ HELP = "build or inspect the firmware's Everett table blob (table.bin) from Prei
 GAUSSIAN_DEFAULT = {"mu": 100.0, "s_w": 80.0, "s_c": 150.0}
 
 
+def weights_source(text: str) -> str:
+    """``uniform``, ``gaussian`` or a readable weights file."""
+    return text if text in ("uniform", "gaussian") else input_file(text)
+
+
 def add_arguments(p):
     sub = p.add_subparsers(dest="table_cmd", required=True, metavar="ACTION")
     b = sub.add_parser("build", help="write a table blob", description="write a table blob from weights")
-    b.add_argument("--weights", default="uniform",
+    b.add_argument("--weights", type=weights_source, default="uniform",
                    help="uniform | gaussian | PATH (.npy or CSV, n x n, W[i, j] alpha index i) [uniform]")
-    b.add_argument("--a-max", type=float, default=400.0,
-                   help=f"A_max in volts, 1..{A_MAX_LIMIT_V} [400]")
-    b.add_argument("--n", type=int, default=1000, help="relays per axis for uniform/gaussian [1000]")
+    b.add_argument("--a-max", type=a_max_volts, default=400.0, help="A_max in volts, 1..2000 [400]")
+    b.add_argument("--n", type=int_in(2, LEVELS_MAX), default=1000,
+                   help=f"relays per axis for uniform/gaussian, 2..{LEVELS_MAX} [1000]")
     b.add_argument("--thresholds", choices=("centres", "nodes"), default="centres",
                    help="threshold placement of the weights [centres]")
-    b.add_argument("--gain", type=float, default=None, help="table gain [the weights' total mass]")
-    b.add_argument("--offset", type=float, default=0.0, help="table offset, normalized units [0]")
-    b.add_argument("-o", "--output", required=True, help="output file (table.bin)")
+    b.add_argument("--gain", type=float_in(0.0, lo_open=True), default=None, help="table gain [the weights' total mass]")
+    b.add_argument("--offset", type=finite, default=0.0, help="table offset, normalized units [0]")
+    b.add_argument("-o", "--output", type=output_file, required=True, help="output file (table.bin)")
     i = sub.add_parser("info", help="validate a blob and print its header", description="validate and describe a blob")
-    i.add_argument("blob", help="table.bin")
+    i.add_argument("blob", type=input_file, help="table.bin")
 
 
 def _weights(args) -> np.ndarray:
@@ -51,8 +57,10 @@ def _weights(args) -> np.ndarray:
             return load_weights(kind)
         path = Path(kind)
         return np.load(path) if path.suffix == ".npy" else np.loadtxt(path, delimiter=",", ndmin=2)
-    except (ValueError, OSError) as exc:
-        raise CliError(str(exc)) from exc
+    except OSError as exc:
+        raise CliFailure(f"{kind}: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
 
 
 def run(args):
@@ -64,7 +72,9 @@ def run(args):
             blob = tb.write_blob(args.output, W, args.a_max, gain=args.gain, offset=args.offset,
                                  placement=args.thresholds)
         except ValueError as exc:
-            raise CliError(str(exc)) from exc
+            raise CliError(str(exc)) from None
+        except OSError as exc:
+            raise CliFailure(f"cannot write {args.output}: {exc.strerror or exc}") from None
         t = tb.read_blob(blob)
         print(f"{args.output}: {len(blob)} bytes, {t.levels} levels, A_max {t.a_max:g} V, gain {t.gain:.6g}, "
               f"offset {t.offset:g}, from {W.shape[0]}x{W.shape[0]} weights ({args.weights})")
@@ -72,7 +82,7 @@ def run(args):
     try:
         t = tb.read_blob(Path(args.blob).read_bytes())
     except OSError as exc:
-        raise CliError(str(exc)) from exc
+        raise CliFailure(f"{args.blob}: {exc.strerror or exc}") from None
     except tb.TableBlobError as exc:
         print(f"{args.blob}: INVALID ({exc})")
         return 1
