@@ -45,3 +45,25 @@ ticks=$(echo "$line" | awk '{print $2}'); segs=$(echo "$line" | awk '{print $4}'
 ir=$(awk '/^summary:/ {print $2}' "$out")
 printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, 256 ch / 16 amps, per segment out" "$ir" "$segs" "$(per_call "$ir" "$segs")" "-"
 printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, per tick (scans all 256 channels)" "$ir" "$ticks" "$(per_call "$ir" "$ticks")" "-"
+
+# count_node MODE...: "instructions calls" of everything the port calls on the node (receive + transmit)
+count_node() {
+    local out="$TMP/node.out"
+    local calls
+    calls=$(valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect=rm_can_poll_tx \
+            --toggle-collect=rm_can_handle_frame "$DRV" "$@" 2>/dev/null | awk '/^calls/ {print $2}')
+    echo "$(awk '/^summary:/ {print $2}' "$out") $calls"
+}
+echo
+echo "node behind the CAN glue (rm_can_poll_tx + rm_can_handle_frame), simulated CAN FD bus, model plant;"
+echo "per channel per iteration = instructions / measurements answered; idle = per 1 ms poll round, every channel IDLE"
+echo
+echo "| channels | amplifiers = channels | amplifiers = 8 | idle 1 ms tick |"
+echo "|----------|-----------------------|----------------|----------------|"
+for n in 64 256 1024; do
+    read -r ir1 c1 < <(count_node node "$n" 0)
+    read -r ir2 c2 < <(count_node node "$n" 8)
+    read -r ir3 c3 < <(count_node idle "$n")
+    printf "| %8s | %21s | %14s | %14s |\n" "$n" "$(per_call "$ir1" "$c1")" "$(per_call "$ir2" "$c2")" "$(per_call "$ir3" "$c3")"
+done
+echo "(goals: <= 1500 per channel per iteration, 1024/64 <= 1.2; idle <= 500)"

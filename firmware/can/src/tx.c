@@ -161,14 +161,15 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
     uint16_t nm = 0, no = 0;
     const uint16_t slew = g->seg[0].slew;
 
-    memset(seen, 0, sizeof seen);
-    memset(mseen, 0, sizeof mseen);
+    const size_t words = ((size_t)g->channels + 31U) / 32U; /* only the node's channels */
+    memset(seen, 0, words * sizeof seen[0]);
+    memset(mseen, 0, words * sizeof mseen[0]);
     for (uint16_t k = 0; k < g->seg_len; k++) {
         const rm_segment_t *s = &g->seg[k];
         if (s->slew != slew) {
             break; /* one slew per frame: the rest goes in later frames */
         }
-        const uint16_t c = s->channel < RM_MAX_CHANNELS ? s->channel : 0U;
+        const uint16_t c = s->channel < g->channels ? s->channel : 0U;
         const uint32_t bit = (uint32_t)1U << (c & 31U);
         const int free_meas = s->measure != 0U && (seen[c >> 5] & bit) == 0U;
         if (s->measure == 0U && (mseen[c >> 5] & bit) != 0U) {

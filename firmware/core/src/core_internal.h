@@ -65,8 +65,28 @@ static inline unsigned rm_ctz32(uint32_t x)
 #endif
 }
 
-/* The first channel in [from, end) whose bit is set in a | b (b may be NULL), or end. */
-uint16_t rm_ix_next(const uint32_t *a, const uint32_t *b, uint16_t from, uint16_t end);
+/* The first channel in [from, end) whose bit is set in a | b (b may be NULL), or end (inline:
+ * the tick's inner loop). */
+static inline uint16_t rm_ix_next(const uint32_t *a, const uint32_t *b, uint16_t from, uint16_t end)
+{
+    if (from >= end) {
+        return end;
+    }
+    uint16_t w = (uint16_t)(from >> 5);
+    uint32_t x = (a[w] | (b != NULL ? b[w] : 0U)) & ~(((uint32_t)1U << (from & 31U)) - 1U);
+    const uint16_t last = (uint16_t)((end - 1U) >> 5);
+    for (;;) {
+        if (x != 0U) {
+            const uint16_t i = (uint16_t)(w * 32U + rm_ctz32(x));
+            return i < end ? i : end;
+        }
+        if (w == last) {
+            return end;
+        }
+        w++;
+        x = a[w] | (b != NULL ? b[w] : 0U);
+    }
+}
 /* Bring channel i's entries in the indexes up to date with its state, flags, segment and mark:
  * called after every change of those (idempotent). */
 void rm_ix_sync(rm_core_t *c, uint16_t i);

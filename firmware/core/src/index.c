@@ -77,24 +77,3 @@ void rm_ix_init(rm_core_t *c)
     c->state_count[RM_STATE_IDLE] = c->cfg.channels;
     c->ix_timeout_us = c->cfg.timeout_us;
 }
-
-uint16_t rm_ix_next(const uint32_t *a, const uint32_t *b, uint16_t from, uint16_t end)
-{
-    if (from >= end) {
-        return end;
-    }
-    uint16_t w = (uint16_t)(from >> 5);
-    uint32_t x = (a[w] | (b != NULL ? b[w] : 0U)) & ~(((uint32_t)1U << (from & 31U)) - 1U);
-    const uint16_t last = (uint16_t)((end - 1U) >> 5);
-    for (;;) {
-        if (x != 0U) {
-            const uint16_t i = (uint16_t)(w * 32U + rm_ctz32(x));
-            return i < end ? i : end;
-        }
-        if (w == last) {
-            return end;
-        }
-        w++;
-        x = a[w] | (b != NULL ? b[w] : 0U);
-    }
-}

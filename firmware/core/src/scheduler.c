@@ -20,6 +20,9 @@ void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t me
     out->measure = measure;
     ch->t_due = now + seg_duration(c, ch->v_now, v);
     ch->v_now = v;
+    if (c->ix_count[RM_IX_AMP] == 0U || (int32_t)(ch->t_due - c->ix_amp_due) < 0) {
+        c->ix_amp_due = ch->t_due; /* (a bound for every holder: the tick visits them from then) */
+    }
     (void)rm_model_apply(&ch->model, v); /* cannot fail: v is within +-A_max of the model's table */
 }
 
@@ -55,11 +58,12 @@ static int visit(rm_core_t *core, uint16_t i, uint32_t now_us, rm_segment_t *out
     return stalled;
 }
 
-/* The channels step 2 visits, from `from` to `end`: those in UPDATE or holding an amplifier, and
- * (when a timeout may be due: `await`) those awaiting a measurement. */
-static uint16_t next_visit(const rm_core_t *core, int await, uint16_t from, uint16_t end)
+/* The channels step 2 visits, from `from` to `end`: those in UPDATE, those holding an amplifier
+ * (when one's segment may be done: `amp`) and those awaiting a measurement (when a timeout may be
+ * due: `await`). The others have nothing to do now. */
+static uint16_t next_visit(const rm_core_t *core, int amp, int await, uint16_t from, uint16_t end)
 {
-    uint16_t i = rm_ix_next(core->ix_bm[RM_IX_UPDATE], core->ix_bm[RM_IX_AMP], from, end);
+    uint16_t i = rm_ix_next(core->ix_bm[RM_IX_UPDATE], amp ? core->ix_bm[RM_IX_AMP] : NULL, from, end);
     if (await) {
         const uint16_t j = rm_ix_next(core->ix_bm[RM_IX_AWAIT], NULL, from, i);
         i = j < i ? j : i;
@@ -91,9 +95,11 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
      * segments, timeouts (only once the earliest possible one is reached) */
     const int await = core->ix_count[RM_IX_AWAIT] > 0U &&
                       (rm_time_reached(now_us, core->ix_timeout_at) || core->ix_timeout_us != core->cfg.timeout_us);
+    const int amp = core->ix_count[RM_IX_AMP] > 0U && rm_time_reached(now_us, core->ix_amp_due);
     uint16_t resume = core->rr_seg;
     int stalled = 0;
-    if (core->ix_count[RM_IX_UPDATE] > 0U || core->ix_count[RM_IX_AMP] > 0U || await) {
+    if (core->ix_count[RM_IX_UPDATE] > 0U || amp || await) {
+        uint32_t amp_due = now_us + 0x40000000U; /* the holders' earliest, recomputed below */
         if (await) {
             core->ix_timeout_at = now_us + core->cfg.timeout_us; /* recomputed below */
             core->ix_timeout_us = core->cfg.timeout_us;
@@ -101,13 +107,16 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
         for (int pass = 0; pass < 2; pass++) {
             const uint16_t from = pass == 0 ? core->rr_seg : 0U;
             const uint16_t end = pass == 0 ? nch : core->rr_seg;
-            for (uint16_t i = next_visit(core, await, from, end); i < end;
-                 i = next_visit(core, await, (uint16_t)(i + 1U), end)) {
+            for (uint16_t i = next_visit(core, amp, await, from, end); i < end;
+                 i = next_visit(core, amp, await, (uint16_t)(i + 1U), end)) {
                 if (visit(core, i, now_us, out, cap, &n) && !stalled) {
                     stalled = 1;
                     resume = i;
                 }
                 const rm_channel_t *ch = &core->ch[i];
+                if (amp && (ch->flags & RM_FL_AMP) != 0U && (int32_t)(ch->t_due - amp_due) < 0) {
+                    amp_due = ch->t_due;
+                }
                 if (await && (ch->ix & (1U << RM_IX_AWAIT)) != 0U) {
                     const uint32_t t = ch->t_due + core->cfg.timeout_us + 1U;
                     if ((int32_t)(t - core->ix_timeout_at) < 0) {
@@ -115,6 +124,9 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
                     }
                 }
             }
+        }
+        if (amp) {
+            core->ix_amp_due = amp_due; /* every holder was visited: the exact earliest */
         }
     }
     core->rr_seg = (uint16_t)(stalled ? resume : (core->rr_seg + 1U) % nch);

@@ -561,6 +561,7 @@ static void test_node_on_plants(void **st)
  * full): summary, dirty count, urgency, next due time, and no timeout left unhandled by a tick. */
 static void check_indexes(uint32_t now, int after_tick)
 {
+    /* after_tick 2: the tick had room left, so nothing due may be left behind */
     rm_node_summary_t sum;
     assert_int_equal(rm_core_summary(&core, &sum), 0);
     int idle = 0, hold = 0, fault = 0, dirty = 0, urgent = 0, amps = 0;
@@ -581,6 +582,10 @@ static void check_indexes(uint32_t now, int after_tick)
         }
         if (after_tick && ch->state == RM_STATE_AWAIT_MEASUREMENT && (ch->flags & 0x01U) == 0U) {
             assert_false((uint32_t)(now - ch->t_due) > core.cfg.timeout_us && (int32_t)(now - ch->t_due) >= 0);
+        }
+        if (after_tick == 2) {
+            assert_false(ch->state == RM_STATE_UPDATE);
+            assert_false((ch->flags & 0x01U) && (int32_t)(now - ch->t_due) > 0); /* done: next segment or released */
         }
     }
     assert_int_equal(sum.idle, idle);
@@ -624,8 +629,9 @@ static void test_indexes_match_recount(void **st)
             cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_TIMEOUT_US, 1000 + rand() % 8000);
         } else if (r < 40) {
             now += (uint32_t)(rand() % 3000);
-            tick(now, segs, (size_t)(1 + rand() % 40));
-            check_indexes(now, 1);
+            const size_t cap = (size_t)(1 + rand() % 40);
+            check_indexes(now, 0);
+            check_indexes(now, tick(now, segs, cap) < (int)cap ? 2 : 1);
             continue;
         } else if (r < 80) {
             for (int k = 0; k < 8; k++) { /* measurements for channels awaiting one (some lost, some late) */

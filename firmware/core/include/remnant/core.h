@@ -198,6 +198,7 @@ typedef struct rm_core {
     uint16_t state_count[7];   /* channels in each rm_state_t */
     uint32_t ix_timeout_at;    /* no AWAIT_MEASUREMENT channel times out before this */
     uint32_t ix_timeout_us;    /* the timeout ix_timeout_at was computed with */
+    uint32_t ix_amp_due;       /* no amplifier holder's segment is done before this */
     rm_channel_t ch[RM_MAX_CHANNELS];
 } rm_core_t;
 
