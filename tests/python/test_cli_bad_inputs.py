@@ -1,0 +1,267 @@
+"""Bad command lines, as a new user types them (issue 10): each gives exactly one stderr line
+``remnant: error: ...``, no traceback, exit 2 for a usage error (found before any bus or file
+is opened) or 1 for a runtime failure (no such bus, a missing input, an unwritable output).
+
+Every case runs ``remnant`` in a subprocess, in a scratch directory holding ``afile`` (a regular
+file, so ``afile/x`` can be neither read nor written, whoever runs the test) and with
+``$REMNANT_BUS`` naming a bus that does not exist: a case that validation lets through fails on
+the bus (exit 1) instead of touching a real one.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+BIN = Path(sys.executable).with_name("remnant")
+NOBUS = "nosuchcan9"
+USAGE, RUNTIME = 2, 1
+
+# (argv, exit code, a fragment of the one stderr line)
+CASES = [
+    # no command, unknown command or option
+    ([], USAGE, "required: COMMAND"),
+    (["nosuch"], USAGE, "invalid choice"),
+    (["start", "--nosuch"], USAGE, "unrecognized arguments"),
+    # the operator commands' common options: --node, --timeout, --channel(s)
+    (["start", "--timeout", "nan"], USAGE, "--timeout: nan is not a finite number"),
+    (["start", "--timeout", "inf"], USAGE, "--timeout"),
+    (["start", "--timeout", "0"], USAGE, "--timeout: 0 is not"),
+    (["stop", "--timeout", "-1"], USAGE, "--timeout: -1 is not"),
+    (["abort", "--timeout", "soon"], USAGE, "'soon' is not a number"),
+    (["start", "--node", "16"], USAGE, "--node: 16 is not in 0..15"),
+    (["start", "--node", "-1"], USAGE, "--node: -1 is not in 0..15"),
+    (["status", "--node", "x"], USAGE, "--node: 'x' is not a whole number"),
+    (["start", "--channel", "-1"], USAGE, "--channel: -1 is not in 0..1023"),
+    (["start", "--channel", "1e9"], USAGE, "--channel: '1e9' is not a whole number"),
+    (["status", "--channels", "0"], USAGE, "--channels: '0' is not FIRST-LAST"),
+    (["status", "--channels", "9-3"], USAGE, "--channels: 9-3 is not a range"),
+    (["status", "--channels", "0-99999"], USAGE, "--channels"),
+    (["stop", "--channel", "1", "--all"], USAGE, "not allowed with argument"),
+    (["start", "--bus", NOBUS], RUNTIME, NOBUS),
+    (["status"], RUNTIME, NOBUS),
+    # set / get
+    (["set"], USAGE, "nothing to set"),
+    (["set", "--param", "999", "1"], USAGE, "unknown parameter '999'"),
+    (["set", "--param", "tol"], USAGE, "--param: expected 2 arguments"),
+    (["set", "--param", "tol", "nan"], USAGE, "tol: 'nan' is not a number"),
+    (["set", "--param", "tol", "5"], USAGE, "tol 5 outside"),
+    (["set", "--param", "a0", "50kV"], USAGE, "a0"),
+    (["set", "--param", "slew", "1 parsec"], USAGE, "unit 'parsec' not accepted"),
+    (["set", "--param", "max_iter", "2.5"], USAGE, "a whole number"),
+    (["set", "--target", "nan"], USAGE, "--target: nan is not a finite number"),
+    (["set", "--target", "3"], USAGE, "--target: 3 is not"),
+    (["set", "--law", "magic"], USAGE, "invalid choice: 'magic'"),
+    (["set", "--target", "0.1", "--channel", "5"], RUNTIME, NOBUS),
+    (["get"], USAGE, "nothing to get"),
+    (["get", "--param", "nosuch"], USAGE, "unknown parameter 'nosuch'"),
+    (["get", "--param", "tol", "--channel", "5000"], USAGE, "--channel: 5000 is not in 0..1023"),
+    # shape
+    (["shape", "--rows", "-4", "--flat", "0.1"], USAGE, "--rows: -4 is not in 1..1024"),
+    (["shape", "--rows", "0", "--flat", "0.1"], USAGE, "--rows: 0 is not"),
+    (["shape", "--rows", "3", "--channels-count", "256", "--flat", "0.1"], USAGE,
+     "256 channels do not fill 3 rows"),
+    (["shape", "--channels-count", "0", "--flat", "0.1"], USAGE, "--channels-count: 0 is not"),
+    (["shape", "--zernike", "foo"], USAGE, "Zernike mode must be 'n,m'"),
+    (["shape", "--zernike", "1,0"], USAGE, "no Zernike mode (n=1, m=0)"),
+    (["shape", "--zernike", "999,1"], USAGE, "Zernike order n=999 above 40"),
+    (["shape", "--flat", "5"], USAGE, "--flat: 5 is not"),
+    (["shape", "--flat", "0.1", "--offset", "1.95", "--channels-count", "4"], USAGE,
+     "shape leaves [-2, 2)"),
+    (["shape", "--zernike", "2,0", "--amplitude", "inf"], USAGE, "--amplitude: inf"),
+    (["shape", "--file", "missing.npy", "--channels-count", "4"], RUNTIME, "missing.npy: no such file"),
+    (["shape", "--file", "afile", "--channels-count", "4"], USAGE, "holds 0 values"),
+    (["shape"], USAGE, "one of the arguments --zernike --flat --file is required"),
+    # run (the demo)
+    (["run", "--channels", "0"], USAGE, "--channels: 0 is not in 1..1024"),
+    (["run", "--channels", "99999"], USAGE, "--channels: 99999 is not"),
+    (["run", "--zernike", "foo"], USAGE, "Zernike mode must be 'n,m'"),
+    (["run", "--amplifiers", "0"], USAGE, "--amplifiers: 0 is not in 1..1024"),
+    (["run", "--tick-us", "10"], USAGE, "--tick-us: 10 is not in 50..1000000"),
+    (["run", "--node", "16"], USAGE, "--node: 16 is not"),
+    (["run", "--timeout", "nan"], USAGE, "--timeout: nan"),
+    (["run", "--amplitude", "3"], USAGE, "the shape leaves [-2, 2)"),
+    (["run", "--measurement-timeout-ms", "-5"], USAGE, "--measurement-timeout-ms: -5"),
+    (["run", "--measurement-timeout-ms", "1e12"], USAGE, "timeout_us 1e+15 outside"),
+    (["run", "--law", "magic"], USAGE, "invalid choice: 'magic'"),
+    (["run", "--plant-arg=--levels=1"], USAGE, "--levels: 1 is not in 2..8000"),
+    (["run", "-o", "afile"], RUNTIME, "cannot write into afile: not a directory"),
+    (["run", "-o", "afile/out"], RUNTIME, "afile is not a directory"),
+    (["run"], RUNTIME, NOBUS),
+    # plant
+    (["plant", "--bitrate", "0"], USAGE, "--bitrate: 0 is not"),
+    (["plant", "--data-bitrate", "nan"], USAGE, "--data-bitrate: nan"),
+    (["plant", "--data-bitrate", "1e5"], USAGE, "--data-bitrate 100000 below --bitrate"),
+    (["plant", "--levels", "1"], USAGE, "--levels: 1 is not in 2..8000"),
+    (["plant", "--levels", "1e9"], USAGE, "--levels: '1e9' is not a whole number"),
+    (["plant", "--gain-spread", "5"], USAGE, "--gain-spread: 5 is not"),
+    (["plant", "--gain-spread", "-0.1"], USAGE, "--gain-spread: -0.1 is not"),
+    (["plant", "--offset-spread", "nan"], USAGE, "--offset-spread: nan"),
+    (["plant", "--noise", "-1"], USAGE, "--noise: -1 is not"),
+    (["plant", "--coupling", "1"], USAGE, "--coupling: 1 is not"),
+    (["plant", "--tables", "0"], USAGE, "--tables: 0 is not"),
+    (["plant", "--interface-depth", "-1"], USAGE, "--interface-depth: -1 is not"),
+    (["plant", "--seed", "-1"], USAGE, "--seed: -1 is not"),
+    (["plant", "--a-max", "0"], USAGE, "--a-max: 0 is not"),
+    (["plant", "--channels-per-node", "0"], USAGE, "--channels-per-node: 0 is not"),
+    (["plant", "--nodes", "0,99"], USAGE, "--nodes: '0,99': node numbers must be 0..15"),
+    (["plant", "--nodes", "a"], USAGE, "--nodes: 'a' is not a comma list"),
+    (["plant", "--nodes", ","], USAGE, "--nodes"),
+    (["plant", "--sensor-lost", "999", "--channels-per-node", "4"], USAGE,
+     "--sensor-lost names channels beyond the plant's 4"),
+    (["plant", "--duration", "-1"], USAGE, "--duration: -1 is not"),
+    (["plant", "--stats-interval", "nan"], USAGE, "--stats-interval: nan"),
+    (["plant", "--weights-file", "missing.npy"], RUNTIME, "missing.npy: no such file"),
+    (["plant", "--summary-json", "afile/s.json"], RUNTIME, "afile is not a directory"),
+    (["plant"], RUNTIME, NOBUS),
+    # log: formats python-can cannot write CAN FD in are refused up front
+    (["log", "-o", "x.trc"], USAGE, "cannot log CAN FD to x.trc"),
+    (["log", "-o", "x.csv"], USAGE, "cannot log CAN FD to x.csv"),
+    (["log", "-o", "x.csv.gz"], USAGE, "cannot log CAN FD to x.csv.gz"),
+    (["log", "-o", "x.blf.gz"], USAGE, "python-can cannot gzip .blf"),
+    (["log", "-o", "x.foo"], USAGE, "cannot log CAN FD to x.foo (unknown format)"),
+    (["log", "-o", "x"], USAGE, "cannot log CAN FD to x "),
+    (["log"], USAGE, "required: -o/--output"),
+    (["log", "-o", "x.blf", "--rotate-mb", "-1"], USAGE, "--rotate-mb: -1 is not"),
+    (["log", "-o", "x.blf", "--rotate-mb", "nan"], USAGE, "--rotate-mb: nan"),
+    (["log", "-o", "x.blf", "--duration", "inf"], USAGE, "--duration: inf"),
+    (["log", "-o", "x.blf", "--count", "-3"], USAGE, "--count: -3 is not"),
+    (["log", "-o", "x.blf", "--rcvbuf-mb", "0"], USAGE, "--rcvbuf-mb: 0 is not"),
+    (["log", "-o", "x.blf", "--rcvbuf-mb", "1e9"], USAGE, "--rcvbuf-mb: 1e9 is not"),
+    (["log", "-o", "afile/x.blf"], RUNTIME, "cannot write afile/x.blf: afile is not a directory"),
+    (["log", "-o", "."], USAGE, "cannot log CAN FD to ."),
+    (["log", "-o", "x.blf", "--summary-json", "afile/s.json"], RUNTIME, "afile is not a directory"),
+    (["log", "-o", "x.blf"], RUNTIME, NOBUS),
+    # table
+    (["table"], USAGE, "required: ACTION"),
+    (["table", "build", "--n", "0", "-o", "t.bin"], USAGE, "--n: 0 is not in 2..8000"),
+    (["table", "build", "--n", "-5", "-o", "t.bin"], USAGE, "--n: -5 is not"),
+    (["table", "build", "--a-max", "nan", "-o", "t.bin"], USAGE, "--a-max: nan"),
+    (["table", "build", "--a-max", "5000", "-o", "t.bin"], USAGE, "--a-max: 5000 is not"),
+    (["table", "build", "--gain", "0", "-o", "t.bin"], USAGE, "--gain: 0 is not"),
+    (["table", "build", "--offset", "inf", "-o", "t.bin"], USAGE, "--offset: inf"),
+    (["table", "build", "--n", "4", "--offset", "9", "-o", "t.bin"], USAGE, "offset 9 outside"),
+    (["table", "build", "--weights", "missing.npy", "-o", "t.bin"], RUNTIME, "missing.npy: no such file"),
+    (["table", "build", "--weights", "afile", "-o", "t.bin"], USAGE, "afile"),
+    (["table", "build", "-o", "afile/t.bin"], RUNTIME, "cannot write afile/t.bin: afile is not a directory"),
+    (["table", "build", "-o", "."], RUNTIME, "cannot write .: it is a directory"),
+    (["table", "build"], USAGE, "required: -o/--output"),
+    (["table", "info", "missing.bin"], RUNTIME, "missing.bin: no such file"),
+    (["table", "info", "."], RUNTIME, ".: not a regular file"),
+    # dbc
+    (["dbc"], USAGE, "required: --node"),
+    (["dbc", "--node", "16"], USAGE, "--node: 16 is not in 0..15"),
+    (["dbc", "--node", "1", "-o", "afile/x.dbc"], RUNTIME, "afile is not a directory"),
+    # paper
+    (["paper", "--samples", "0"], USAGE, "--samples: 0 is not"),
+    (["paper", "--n", "1"], USAGE, "--n: 1 is not in 2..8000"),
+    (["paper", "--tol", "nan"], USAGE, "--tol: nan"),
+    (["paper", "--tol", "0"], USAGE, "--tol: 0 is not"),
+    (["paper", "--max-iter", "0"], USAGE, "--max-iter: 0 is not"),
+    (["paper", "--noise", "-0.1"], USAGE, "--noise: -0.1 is not"),
+    (["paper", "--seed", "-1"], USAGE, "--seed: -1 is not"),
+    (["paper", "--weights", "missing.npy"], RUNTIME, "missing.npy: no such file"),
+    (["paper", "--model", "missing.npy"], RUNTIME, "missing.npy: no such file"),
+    (["paper", "--out", "afile"], RUNTIME, "cannot write into afile: not a directory"),
+]
+
+
+def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "REMNANT_BUS": NOBUS, "PYTHONWARNINGS": "ignore"}
+    return subprocess.run([str(BIN), *argv], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=60, stdin=subprocess.DEVNULL)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """Every case's CompletedProcess, run a few at a time (each is an interpreter start)."""
+    cwd = tmp_path_factory.mktemp("bad_inputs")
+    (cwd / "afile").write_text("")
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        done = list(pool.map(lambda c: _run(c[0], cwd), CASES))
+    return {tuple(c[0]): r for c, r in zip(CASES, done)}, cwd
+
+
+@pytest.mark.parametrize("argv, code, fragment", CASES, ids=[" ".join(c[0]) or "(none)" for c in CASES])
+def test_bad_input_is_one_line_and_the_right_exit_code(results, argv, code, fragment):
+    r = results[0][tuple(argv)]
+    assert "Traceback" not in r.stderr, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("remnant: error: "), r.stderr
+    assert fragment in lines[0]
+    assert r.returncode == code, (r.returncode, lines[0])
+
+
+def test_nothing_is_created_by_a_refused_command_line(results):
+    _, cwd = results
+    assert sorted(p.name for p in cwd.iterdir()) == ["afile"]
+
+
+def test_the_table_covers_every_command():
+    from remnant.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    commands = set(sub.choices) - {"telemetry"}  # telemetry: its own tests (another owner)
+    assert commands <= {c[0][0] for c in CASES if c[0]}
+
+
+# ------------------------------------------------------------------ log formats and CAN FD
+def _fd_messages():
+    import can
+
+    return [can.Message(timestamp=1.0 + i, arbitration_id=0x120 + i, is_extended_id=False, is_fd=True,
+                        bitrate_switch=bool(i % 2), error_state_indicator=(i == 2),
+                        data=bytes(range(i, i + 64)), channel="vcan0") for i in range(3)]
+
+
+def _write(path: Path, msgs) -> None:
+    import can
+
+    w = can.Logger(str(path))
+    for m in msgs:
+        w(m)
+    w.stop()
+
+
+@pytest.mark.parametrize("name", ["x.blf", "x.asc", "x.log", "x.asc.gz", "x.log.gz"])
+def test_accepted_formats_keep_fd_frames_whole(tmp_path, name):
+    import can
+
+    from remnant.commands.log import log_file
+
+    path = tmp_path / name
+    assert log_file(str(path)) == str(path)
+    msgs = _fd_messages()
+    _write(path, msgs)
+    back = list(can.LogReader(str(path)))
+    assert [(m.arbitration_id, m.is_fd, m.bitrate_switch, m.error_state_indicator, bytes(m.data))
+            for m in back] == \
+        [(m.arbitration_id, True, m.bitrate_switch, m.error_state_indicator, bytes(m.data)) for m in msgs]
+
+
+def test_txt_shows_the_fd_flags(tmp_path):
+    path = tmp_path / "x.txt"
+    _write(path, _fd_messages())
+    lines = path.read_text().splitlines()
+    assert len(lines) == 3 and all(" F " in ln for ln in lines) and " BS " in lines[1]
+
+
+@pytest.mark.parametrize("name", ["x.csv", "x.trc"])
+def test_refused_formats_do_lose_fd(tmp_path, name):
+    """Why .csv and .trc are refused: python-can writes them without the FD frames or flags."""
+    import argparse
+
+    import can
+
+    from remnant.commands.log import log_file
+
+    path = tmp_path / name
+    with pytest.raises(argparse.ArgumentTypeError):
+        log_file(str(path))
+    _write(path, _fd_messages())
+    back = list(can.LogReader(str(path)))
+    assert not any(m.is_fd for m in back)
