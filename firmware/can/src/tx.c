@@ -216,11 +216,34 @@ static uint8_t pick_frame(rm_can_glue_t *g, const rm_core_t *core, uint32_t now,
     return n;
 }
 
+/* Remove the np segments at the buffer indices pick[] (sorted here), keeping the order of the
+ * rest: one move per run of kept segments. */
+static void remove_taken(rm_can_glue_t *g, uint16_t *pick, uint8_t np)
+{
+    for (uint8_t k = 1; k < np; k++) {
+        const uint16_t v = pick[k];
+        uint8_t j = k;
+        for (; j > 0U && pick[j - 1U] > v; j--) {
+            pick[j] = pick[j - 1U];
+        }
+        pick[j] = v;
+    }
+    uint16_t w = pick[0];
+    for (uint8_t k = 0; k < np; k++) {
+        const uint16_t from = (uint16_t)(pick[k] + 1U);
+        const uint16_t to = k + 1U < np ? pick[k + 1U] : g->seg_len;
+        if (to > from) {
+            memmove(&g->seg[w], &g->seg[from], (size_t)(to - from) * sizeof g->seg[0]);
+            w = (uint16_t)(w + (to - from));
+        }
+    }
+    g->seg_len = w;
+}
+
 static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)
 {
     rm_wire_drive_segments_t d;
     uint16_t pick[SEGS_PER_FRAME];
-    uint8_t taken[RM_CAN_SEG_BUF];
     uint8_t n = 0;
 
     refill(g, core, now);
@@ -233,12 +256,10 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
     }
     g->hold_drive.on = 0;
     memset(&d, 0, sizeof d);
-    memset(taken, 0, sizeof taken);
     const int32_t a_max = node_a_max(core);
     d.slew = g->seg[pick[0]].slew;
     for (uint8_t k = 0; k < np; k++) {
         const rm_segment_t *s = &g->seg[pick[k]];
-        taken[pick[k]] = 1U;
         if (s->channel >= g->channels) {
             (void)rm_can_q_error(g, -RM_ERR_BAD_CHANNEL, s->channel, 0U);
             continue; /* never drive a channel that does not exist */
@@ -254,17 +275,7 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
         g->v_last[s->channel] = v;
         n++;
     }
-    /* remove the taken segments, keeping the order of the rest */
-    uint16_t w = 0;
-    for (uint16_t k = 0; k < g->seg_len; k++) {
-        if (!taken[k]) {
-            if (w != k) {
-                g->seg[w] = g->seg[k];
-            }
-            w++;
-        }
-    }
-    g->seg_len = w;
+    remove_taken(g, pick, np);
     if (n == 0U) {
         return 0;
     }

@@ -39,6 +39,9 @@ void rm_ix_sync(rm_core_t *c, uint16_t i)
 {
     rm_channel_t *ch = &c->ch[i];
     const uint8_t now = membership(c, i);
+    if (now == ch->ix && ch->ix_state == ch->state) {
+        return; /* the common case: nothing the indexes count changed */
+    }
     const uint8_t diff = (uint8_t)(now ^ ch->ix);
     const uint32_t bit = (uint32_t)1U << (i & 31U);
     for (uint8_t x = diff; x != 0U; x = (uint8_t)(x & (x - 1U))) {
