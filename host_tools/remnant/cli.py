@@ -76,6 +76,12 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:  # python-can's errors (a bus gone down) are runtime failures too
+        can = sys.modules.get("can")
+        if can is None or not isinstance(exc, can.CanError):
+            raise
+        print(f"remnant: error: {one_line(exc)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -74,7 +74,7 @@ def test_operator_commands_drive_a_node(vcan, tmp_path):
 
 def test_no_answer_from_a_missing_node(vcan):
     r = cli("start", "--bus", vcan, "--node", "9")
-    assert r.returncode == 2
+    assert r.returncode == 1  # runtime: the node is silent
     assert f"no answer from node 9 on {vcan} within 0.5 s" in r.stderr
 
 
@@ -141,5 +141,5 @@ def test_demo_ctrl_c_stops_everything(vcan, tmp_path):
 
 def test_demo_missing_node_binary(vcan, tmp_path):
     r = cli("run", "--bus", vcan, "-o", str(tmp_path / "run"), "--node-binary", str(tmp_path / "nope"))
-    assert r.returncode == 2 and "node binary not found" in r.stderr
+    assert r.returncode == 1 and "node binary not found" in r.stderr
     assert _leftovers() == []

@@ -80,5 +80,5 @@ def test_sigint_stops_with_summary(vcan, plant_factory):
 def test_missing_bus_is_a_clear_error():
     r = subprocess.run(h.remnant_cmd() + ["plant", "--bus", "nosuchcan0"], capture_output=True,
                        text=True, timeout=60)
-    assert r.returncode == 2
+    assert r.returncode == 1  # runtime: no such bus
     assert "CAN interface nosuchcan0 does not exist" in r.stderr

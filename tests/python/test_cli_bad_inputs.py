@@ -123,7 +123,7 @@ CASES = [
     (["log", "-o", "x.csv"], USAGE, "cannot log CAN FD to x.csv"),
     (["log", "-o", "x.csv.gz"], USAGE, "cannot log CAN FD to x.csv.gz"),
     (["log", "-o", "x.blf.gz"], USAGE, "python-can cannot gzip .blf"),
-    (["log", "-o", "x.foo"], USAGE, "cannot log CAN FD to x.foo (unknown format)"),
+    (["log", "-o", "x.foo"], USAGE, "cannot log CAN FD to x.foo (unknown log format)"),
     (["log", "-o", "x"], USAGE, "cannot log CAN FD to x "),
     (["log"], USAGE, "required: -o/--output"),
     (["log", "-o", "x.blf", "--rotate-mb", "-1"], USAGE, "--rotate-mb: -1 is not"),
@@ -265,3 +265,45 @@ def test_refused_formats_do_lose_fd(tmp_path, name):
     _write(path, _fd_messages())
     back = list(can.LogReader(str(path)))
     assert not any(m.is_fd for m in back)
+
+
+# ------------------------------------------------------------------ failures while running
+@pytest.mark.parametrize("exc, fragment", [
+    ("can", "Transmit buffer full"),
+    ("os", "Network is down"),
+    ("multiline", "plant exited (2): first | second"),
+])
+def test_runtime_failures_are_one_line_and_exit_1(monkeypatch, capsys, exc, fragment):
+    """A bus that goes away mid-command (python-can's CanError, an OSError from the socket) or a
+    child's output quoted in a failure: still one line, exit 1."""
+    import errno
+
+    import can
+
+    from remnant import cli
+    from remnant.commands import status
+
+    def boom(args):
+        if exc == "can":
+            raise can.CanOperationError("Transmit buffer full")
+        if exc == "os":
+            raise OSError(errno.ENETDOWN, os.strerror(errno.ENETDOWN))
+        raise cli.CliFailure("plant exited (2): first\n\nsecond\n")
+
+    monkeypatch.setattr(status, "run", boom)
+    assert cli.main(["status"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("remnant: error: ") and fragment in err
+
+
+def test_a_bug_is_not_hidden(monkeypatch):
+    """Only the system's refusals become one-line errors; a programming error keeps its traceback."""
+    from remnant import cli
+    from remnant.commands import status
+
+    def bug(args):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(status, "run", bug)
+    with pytest.raises(ZeroDivisionError):
+        cli.main(["status"])

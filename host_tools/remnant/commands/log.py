@@ -41,7 +41,7 @@ def log_file(text: str) -> str:
         return output_file(text)
     ok = GZ_SUFFIXES if gz else FD_SUFFIXES
     if suffix not in ok:
-        why = NOT_FD.get(suffix, "unknown format")
+        why = NOT_FD.get(suffix, "unknown log format")
         if gz and suffix in FD_SUFFIXES:
             why = f"python-can cannot gzip {suffix}"
         raise argparse.ArgumentTypeError(
