@@ -133,6 +133,11 @@ def test_start_event_only_when_accepted(rig):
     rig.send("CommandAck", {"Seq": 10, "Opcode": int(Opcode.START), "Result": 0, "Detail": 16})
     (e,) = rig.take(RUN_EVENT)
     assert (e.event, e.channel) == (RunEvent.START, NO_CHANNEL) and "16 affected" in e.text
+    # the started channels iterate: their HOLD is a STOP event without a status in between
+    rig.send("ChannelStatus", {}, [{"Channel": 4, "State": int(ChannelState.HOLD), "StopReason": 1, "Law": 3,
+                                    "Iteration": 3, "Amplitude": 0, "Error": 0}])
+    (e,) = rig.take(RUN_EVENT)
+    assert (e.event, e.channel) == (RunEvent.STOP, 4)
 
 
 def test_set_target_all_and_stop_event(rig):

@@ -128,6 +128,8 @@ class Bridge:
             c = nv.ch(ch)
             c.pulse_frac = c.pending_frac
             c.iteration += 1
+            if c.state != ChannelState.FAULT:
+                c.state = int(ChannelState.UPDATE)  # a measurement answered: the node updates
             if raw == REMNANT_SENSOR_LOST:
                 c.remnant = c.error = NAN
                 c.cause = int(Error.SENSOR_LOST)
@@ -187,8 +189,9 @@ class Bridge:
             for ch in nv.span(first, count):
                 c = nv.ch(ch)
                 c.cause = 0
-                if cmd["Opcode"] == Opcode.START:
+                if cmd["Opcode"] == Opcode.START and c.state != ChannelState.FAULT:
                     c.iteration = 0
+                    c.state = int(ChannelState.RESET)  # START begins with the reset pulse
         span = "every channel" if count == 0 else (f"channel {first}" if count == 1
                                                     else f"channels {first}-{first + count - 1}")
         self._event(node, first if count == 1 else NO_CHANNEL, ev, 0,
