@@ -122,9 +122,13 @@ int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, i
 void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *out)
 {
     rm_channel_t *ch = &c->ch[i];
-    switch (ch->seg) {
-    case 0: rm_sched_emit(c, i, now, ch->ls.reset_sign < 0 ? -c->a_max : c->a_max, 0, out); break;
-    case 1: rm_sched_emit(c, i, now, 0, 0, out); break;
+    const uint8_t seg = ch->seg++; /* before the state change: its rm_ix_sync sees both */
+    switch (seg) {
+    case 0:
+        rm_sched_emit(c, i, now, ch->ls.reset_sign < 0 ? -c->a_max : c->a_max, 0, out);
+        rm_ix_sync(c, i);
+        break;
+    case 1: rm_sched_emit(c, i, now, 0, 0, out); break; /* nothing indexed changes from seg 1 on */
     case 2:
         rm_sched_emit(c, i, now, ch->ls.a, 0, out);
         rm_ch_set_state(c, i, RM_STATE_PULSE, RM_STOP_NONE);
@@ -134,8 +138,6 @@ void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *ou
         rm_ch_set_state(c, i, RM_STATE_AWAIT_MEASUREMENT, RM_STOP_NONE);
         break;
     }
-    ch->seg++;
-    rm_ix_sync(c, i);
 }
 
 void rm_ch_run_update(rm_core_t *c, uint16_t i)
