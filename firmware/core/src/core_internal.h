@@ -65,28 +65,49 @@ static inline unsigned rm_ctz32(uint32_t x)
 #endif
 }
 
-/* The first channel in [from, end) whose bit is set in a | b (b may be NULL), or end (inline:
- * the tick's inner loop). */
-static inline uint16_t rm_ix_next(const uint32_t *a, const uint32_t *b, uint16_t from, uint16_t end)
+/* The bitmap of index k (RM_IX_DIRTY: the status marks). */
+static inline const uint32_t *rm_ix_bits(const rm_core_t *c, unsigned k)
+{
+    return k == RM_IX_DIRTY ? c->dirty : c->ix_bm[k];
+}
+
+/* Word w of the union of the indexes in `sets` (a bit per index). */
+static inline uint32_t rm_ix_word(const rm_core_t *c, unsigned sets, uint16_t w)
+{
+    uint32_t x = 0;
+    for (unsigned k = sets; k != 0U; k &= k - 1U) {
+        x |= rm_ix_bits(c, rm_ctz32(k))[w];
+    }
+    return x;
+}
+
+/* The first channel in [from, end) in any of the indexes in `sets` (a bit per index), or end:
+ * the rest of from's word, then the next non-zero word from the summaries (two bit scans, however
+ * many channels). Inline: the tick's inner loop. */
+static inline uint16_t rm_ix_next(const rm_core_t *c, unsigned sets, uint16_t from, uint16_t end)
 {
     if (from >= end) {
         return end;
     }
     uint16_t w = (uint16_t)(from >> 5);
-    uint32_t x = (a[w] | (b != NULL ? b[w] : 0U)) & ~(((uint32_t)1U << (from & 31U)) - 1U);
-    const uint16_t last = (uint16_t)((end - 1U) >> 5);
-    for (;;) {
-        if (x != 0U) {
-            const uint16_t i = (uint16_t)(w * 32U + rm_ctz32(x));
-            return i < end ? i : end;
+    uint32_t x = rm_ix_word(c, sets, w) & ~(((uint32_t)1U << (from & 31U)) - 1U);
+    if (x == 0U) {
+        uint32_t sum = 0;
+        for (unsigned k = sets; k != 0U; k &= k - 1U) {
+            sum |= c->ix_sum[rm_ctz32(k)];
         }
-        if (w == last) {
+        sum &= ~(((uint32_t)2U << w) - 1U); /* the words after w (none after 31) */
+        if (sum == 0U) {
             return end;
         }
-        w++;
-        x = a[w] | (b != NULL ? b[w] : 0U);
+        w = (uint16_t)rm_ctz32(sum);
+        x = rm_ix_word(c, sets, w);
     }
+    const uint16_t i = (uint16_t)(w * 32U + rm_ctz32(x));
+    return i < end ? i : end;
 }
+#define RM_IX_SET(k) (1U << (k))
+
 /* Bring channel i's entries in the indexes up to date with its state, flags, segment and mark:
  * called after every change of those (idempotent). */
 void rm_ix_sync(rm_core_t *c, uint16_t i);

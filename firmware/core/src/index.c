@@ -55,6 +55,14 @@ void rm_ix_sync(rm_core_t *c, uint16_t i)
                 c->ix_bm[k][i >> 5] &= ~bit;
             }
         }
+        if (k <= RM_IX_DIRTY) { /* the summary bit of the word (dirty: already changed by the caller) */
+            const uint32_t wbit = (uint32_t)1U << (i >> 5);
+            if (rm_ix_bits(c, k)[i >> 5] != 0U) {
+                c->ix_sum[k] |= wbit;
+            } else {
+                c->ix_sum[k] &= ~wbit;
+            }
+        }
         if (k == RM_IX_AWAIT && in) {
             /* the earliest time any waiting channel can time out (a lower bound once it leaves) */
             const uint32_t t = ch->t_due + c->cfg.timeout_us + 1U;

@@ -63,12 +63,9 @@ static int visit(rm_core_t *core, uint16_t i, uint32_t now_us, rm_segment_t *out
  * due: `await`). The others have nothing to do now. */
 static uint16_t next_visit(const rm_core_t *core, int amp, int await, uint16_t from, uint16_t end)
 {
-    uint16_t i = rm_ix_next(core->ix_bm[RM_IX_UPDATE], amp ? core->ix_bm[RM_IX_AMP] : NULL, from, end);
-    if (await) {
-        const uint16_t j = rm_ix_next(core->ix_bm[RM_IX_AWAIT], NULL, from, i);
-        i = j < i ? j : i;
-    }
-    return i;
+    const unsigned sets = RM_IX_SET(RM_IX_UPDATE) | (amp ? RM_IX_SET(RM_IX_AMP) : 0U) |
+                          (await ? RM_IX_SET(RM_IX_AWAIT) : 0U);
+    return rm_ix_next(core, sets, from, end);
 }
 
 int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap)
@@ -80,8 +77,8 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
     size_t n = 0;
     /* 1. urgent ramps to 0 V (abort, fault): before everything, regardless of the amp budget */
     if (core->ix_count[RM_IX_RAMP0] > 0U) {
-        for (uint16_t i = rm_ix_next(core->ix_bm[RM_IX_RAMP0], NULL, 0, nch); i < nch && n < cap;
-             i = rm_ix_next(core->ix_bm[RM_IX_RAMP0], NULL, (uint16_t)(i + 1U), nch)) {
+        for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_RAMP0), 0, nch); i < nch && n < cap;
+             i = rm_ix_next(core, RM_IX_SET(RM_IX_RAMP0), (uint16_t)(i + 1U), nch)) {
             rm_channel_t *ch = &core->ch[i];
             ch->flags &= (uint8_t)~RM_FL_RAMP0;
             rm_sched_emit(core, i, now_us, 0, 0, &out[n++]);
@@ -136,9 +133,9 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
         for (int pass = 0; pass < 2; pass++) {
             const uint16_t from = pass == 0 ? base : 0U;
             const uint16_t end = pass == 0 ? nch : base;
-            for (uint16_t i = rm_ix_next(core->ix_bm[RM_IX_WAIT], NULL, from, end);
+            for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_WAIT), from, end);
                  i < end && core->amps_in_use < core->cfg.n_amp && n < cap;
-                 i = rm_ix_next(core->ix_bm[RM_IX_WAIT], NULL, (uint16_t)(i + 1U), end)) {
+                 i = rm_ix_next(core, RM_IX_SET(RM_IX_WAIT), (uint16_t)(i + 1U), end)) {
                 core->ch[i].flags |= RM_FL_AMP;
                 core->amps_in_use++;
                 rm_ch_next_segment(core, i, now_us, &out[n++]);
@@ -156,8 +153,8 @@ uint32_t rm_core_next_due(const rm_core_t *core, uint32_t now_us)
         return best;
     }
     const uint16_t nch = core->cfg.channels;
-    for (uint16_t i = rm_ix_next(core->ix_bm[RM_IX_AMP], NULL, 0, nch); i < nch;
-         i = rm_ix_next(core->ix_bm[RM_IX_AMP], NULL, (uint16_t)(i + 1U), nch)) {
+    for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_AMP), 0, nch); i < nch;
+         i = rm_ix_next(core, RM_IX_SET(RM_IX_AMP), (uint16_t)(i + 1U), nch)) {
         const rm_channel_t *ch = &core->ch[i];
         if ((ch->state != RM_STATE_RESET && ch->state != RM_STATE_PULSE) || ch->seg == 0U || ch->seg >= RM_SEG_DONE) {
             continue;

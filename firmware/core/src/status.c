@@ -47,8 +47,8 @@ int rm_core_pop_status(rm_core_t *core, rm_channel_status_t *out, size_t cap)
     for (int pass = 0; pass < 2 && n < cap && core->ix_count[RM_IX_DIRTY] > 0U; pass++) {
         const uint16_t from = pass == 0 ? base : 0U;
         const uint16_t end = pass == 0 ? nch : base;
-        for (uint16_t i = rm_ix_next(core->dirty, NULL, from, end); i < end && n < cap;
-             i = rm_ix_next(core->dirty, NULL, (uint16_t)(i + 1U), end)) {
+        for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_DIRTY), from, end); i < end && n < cap;
+             i = rm_ix_next(core, RM_IX_SET(RM_IX_DIRTY), (uint16_t)(i + 1U), end)) {
             core->dirty[i >> 5] &= ~((uint32_t)1U << (i & 31U));
             rm_ix_sync(core, i);
             fill_status(core, i, &out[n++]);

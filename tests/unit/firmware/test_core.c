@@ -596,6 +596,12 @@ static void check_indexes(uint32_t now, int after_tick)
     assert_int_equal(rm_core_dirty_count(&core), dirty);
     assert_int_equal(rm_core_status_urgent(&core), urgent);
     assert_int_equal(rm_core_next_due(&core, now), due);
+    for (unsigned k = 0; k < 6; k++) { /* the summaries: a bit per non-zero word (5: dirty) */
+        for (unsigned w = 0; w < (core.cfg.channels + 31U) / 32U; w++) {
+            const uint32_t word = k < 5 ? core.ix_bm[k][w] : core.dirty[w];
+            assert_int_equal((core.ix_sum[k] >> w) & 1U, word != 0U);
+        }
+    }
 }
 
 static void test_indexes_match_recount(void **st)

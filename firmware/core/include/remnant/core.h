@@ -194,6 +194,7 @@ typedef struct rm_core {
     /* running indexes (src/index.c), so that nothing scans every channel: one bitmap per set of
      * channels the tick visits, and counts */
     uint32_t ix_bm[5][(RM_MAX_CHANNELS + 31) / 32];
+    uint32_t ix_sum[6];        /* per index (5: dirty) a bit per non-zero bitmap word (<= 32 words) */
     uint16_t ix_count[7];      /* channels in each index (internal order) */
     uint16_t state_count[7];   /* channels in each rm_state_t */
     uint32_t ix_timeout_at;    /* no AWAIT_MEASUREMENT channel times out before this */
