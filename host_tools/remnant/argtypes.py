@@ -70,6 +70,15 @@ duration = float_in(0.0, 1e9)  # 0 = never stop
 finite = float_in()
 
 
+def interface_name(text: str) -> str:
+    """A network interface name as Linux allows it (IFNAMSIZ: 1..15 bytes, no '/' or space)."""
+    if (not text or len(text.encode()) > 15 or "/" in text or text in (".", "..")
+            or any(c.isspace() for c in text)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a network interface name "
+                                         "(1..15 characters, no '/' or space)")
+    return text
+
+
 def _writable_dir(d: Path, what: str) -> None:
     """``d`` exists (or can be created: its nearest existing ancestor is a writable directory)."""
     probe = d

@@ -84,12 +84,15 @@ def file_map(path: str | Path, channels: int) -> np.ndarray:
     """Targets from a file: ``.npy`` or text (whitespace/comma separated, e.g. a 16x16 table),
     with exactly ``channels`` values in channel (row-major) order."""
     path = Path(path)
-    if path.suffix == ".npy":
-        a = np.load(path)
-    else:
-        text = path.read_text().replace(",", " ")
-        a = np.array([float(v) for v in text.split()])
-    a = np.asarray(a, dtype=float).ravel()
+    try:
+        if path.suffix == ".npy":
+            a = np.load(path)
+        else:
+            text = path.read_text().replace(",", " ")
+            a = np.array([float(v) for v in text.split()])
+        a = np.asarray(a, dtype=float).ravel()
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{path}: not a map of numbers ({exc})") from None
     if a.size != channels:
         raise ValueError(f"{path} holds {a.size} values, the layout has {channels} channels")
     if not np.all(np.isfinite(a)):

@@ -3,7 +3,8 @@
 is opened) or 1 for a runtime failure (no such bus, a missing input, an unwritable output).
 
 Every case runs ``remnant`` in a subprocess, in a scratch directory holding ``afile`` (a regular
-file, so ``afile/x`` can be neither read nor written, whoever runs the test) and with
+file, so ``afile/x`` can be neither read nor written, whoever runs the test) and two files
+that are not numbers and with
 ``$REMNANT_BUS`` naming a bus that does not exist: a case that validation lets through fails on
 the bus (exit 1) instead of touching a real one.
 """
@@ -43,6 +44,11 @@ CASES = [
     (["status", "--channels", "0-99999"], USAGE, "--channels"),
     (["stop", "--channel", "1", "--all"], USAGE, "not allowed with argument"),
     (["start", "--bus", NOBUS], RUNTIME, NOBUS),
+    (["start", "--bus", ""], USAGE, "--bus: '' is not a network interface name"),
+    (["status", "--bus", "../../etc"], USAGE, "is not a network interface name"),
+    (["log", "-o", "x.blf", "--bus", "a-name-far-too-long"], USAGE, "is not a network interface name"),
+    (["plant", "--bus", "vcan 0"], USAGE, "is not a network interface name"),
+    (["run", "--bus", "a/b"], USAGE, "is not a network interface name"),
     (["status"], RUNTIME, NOBUS),
     # set / get
     (["set"], USAGE, "nothing to set"),
@@ -75,6 +81,10 @@ CASES = [
     (["shape", "--zernike", "2,0", "--amplitude", "inf"], USAGE, "--amplitude: inf"),
     (["shape", "--file", "missing.npy", "--channels-count", "4"], RUNTIME, "missing.npy: no such file"),
     (["shape", "--file", "afile", "--channels-count", "4"], USAGE, "holds 0 values"),
+    (["shape", "--file", "words.txt", "--channels-count", "4"], USAGE, "words.txt: not a map of numbers"),
+    (["shape", "--file", "junk.npy", "--channels-count", "4"], USAGE, "junk.npy: not a map of numbers"),
+    (["table", "build", "--weights", "junk.npy", "-o", "t.bin"], USAGE, "junk.npy: cannot read a weight"),
+    (["paper", "--weights", "words.txt"], USAGE, "words.txt: cannot read a weight"),
     (["shape"], USAGE, "one of the arguments --zernike --flat --file is required"),
     # run (the demo)
     (["run", "--channels", "0"], USAGE, "--channels: 0 is not in 1..1024"),
@@ -181,6 +191,8 @@ def results(tmp_path_factory):
     """Every case's CompletedProcess, run a few at a time (each is an interpreter start)."""
     cwd = tmp_path_factory.mktemp("bad_inputs")
     (cwd / "afile").write_text("")
+    (cwd / "words.txt").write_text("one two three four")
+    (cwd / "junk.npy").write_bytes(b"not numpy")
     with ThreadPoolExecutor(max_workers=4) as pool:
         done = list(pool.map(lambda c: _run(c[0], cwd), CASES))
     return {tuple(c[0]): r for c, r in zip(CASES, done)}, cwd
@@ -198,7 +210,7 @@ def test_bad_input_is_one_line_and_the_right_exit_code(results, argv, code, frag
 
 def test_nothing_is_created_by_a_refused_command_line(results):
     _, cwd = results
-    assert sorted(p.name for p in cwd.iterdir()) == ["afile"]
+    assert sorted(p.name for p in cwd.iterdir()) == ["afile", "junk.npy", "words.txt"]
 
 
 def test_the_table_covers_every_command():

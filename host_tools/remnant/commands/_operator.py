@@ -7,7 +7,7 @@ import argparse
 import os
 from contextlib import contextmanager
 
-from remnant.argtypes import float_in, int_in, seconds
+from remnant.argtypes import float_in, int_in, interface_name, seconds
 from remnant.can.client import TARGET_MAX, TARGET_MIN
 from remnant.cli import CliError
 from remnant.wire import FIELDS, MAX_NODES, Law
@@ -46,7 +46,7 @@ def channel_span(text: str) -> tuple[int, int]:
 
 
 def add_bus_args(p: argparse.ArgumentParser, *, node: bool = True) -> None:
-    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"),
+    p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"),
                    help="CAN FD interface (default $REMNANT_BUS or vcan0)")
     if node:
         p.add_argument("--node", type=node_number, default=0,

@@ -13,7 +13,7 @@ import argparse
 import json
 import os
 
-from remnant.argtypes import count, duration, float_in, output_file
+from remnant.argtypes import count, duration, float_in, interface_name, output_file
 
 NAME = "log"
 HELP = "log every CAN frame of the bus to a .blf/.asc/.log/.txt file and report dropped frames"
@@ -51,7 +51,7 @@ def log_file(text: str) -> str:
 
 
 def add_arguments(p):
-    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
+    p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
     p.add_argument("-o", "--output", type=log_file, required=True,
                    help=f"log file; the suffix picks the format: {', '.join(FD_SUFFIXES)} "
                         f"(or {', '.join(s + '.gz' for s in GZ_SUFFIXES)})")

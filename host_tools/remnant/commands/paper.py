@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-iter", type=positive_int, default=100, help="iteration cap, measurements per run (default: 100)")
     p.add_argument("--n", type=int_in(2, LEVELS_MAX), default=1000,
                    help="thresholds per axis: n(n+1)/2 relays (default: 1000, N = 500500 as in the paper)")
-    p.add_argument("--out", type=output_dir, default=Path("out/paper"), help="output directory (default: out/paper)")
+    p.add_argument("--out", type=output_dir, default="out/paper", help="output directory (default: out/paper)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -50,14 +50,6 @@ def run(args: argparse.Namespace) -> int:
         cfg.validate()
     except StudyError as exc:
         raise CliError(str(exc)) from None
-    out: Path = args.out
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CliFailure(f"--out {out}: cannot create the directory ({exc.strerror})") from None
-    if not out.is_dir():
-        raise CliError(f"--out {out}: not a directory")
-
     console = Console()
     if not console.is_terminal:  # piped / captured: do not squeeze the table into 80 columns
         console = Console(width=160)
@@ -76,6 +68,12 @@ def run(args: argparse.Namespace) -> int:
     except StudyError as exc:
         raise CliError(str(exc)) from None
 
+    # created only now, so that a refused study leaves nothing (--out was checked up front)
+    out: Path = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliFailure(f"--out {out}: cannot create the directory ({exc.strerror})") from None
     report.print_report(res, console)
     hist = plots.histogram(res, out / "histogram.png")
     trans = plots.transient(res, out / "transient.png")

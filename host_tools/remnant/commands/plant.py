@@ -13,7 +13,7 @@ import argparse
 import json
 import os
 
-from remnant.argtypes import duration, float_in, input_file, int_in, output_file
+from remnant.argtypes import duration, float_in, input_file, int_in, interface_name, output_file
 from remnant.cli import CliError
 from remnant.commands._operator import CHANNELS_MAX, channels_count
 from remnant.wire import A_MAX_LIMIT_V, MAX_NODES
@@ -44,7 +44,7 @@ node_list = int_list(0, MAX_NODES - 1, "node numbers")
 
 
 def add_arguments(p):
-    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
+    p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
     p.add_argument("--nodes", type=node_list, default="0", help="firmware nodes served, e.g. 0,1,2,3 (default 0)")
     p.add_argument("--channels-per-node", type=channels_count, default=256, help="channels of each node (256)")
     p.add_argument("--levels", type=int_in(2, LEVELS_MAX), default=2000,

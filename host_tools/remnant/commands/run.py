@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from remnant.argtypes import finite, float_in, int_in, output_dir, seconds
+from remnant.argtypes import finite, float_in, int_in, interface_name, output_dir, seconds
 from remnant.commands._operator import channels_count, node_number, zernike_mode
 from remnant.wire import PARAMS, Law
 
@@ -17,7 +17,7 @@ HELP = "the demo: node + plant on vcan, set a Zernike shape, converge, summary a
 
 
 def add_arguments(p):
-    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
+    p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
     p.add_argument("-o", "--out", type=output_dir, default="out/run", help="output folder (default out/run)")
     p.add_argument("--node", type=node_number, default=0, help="node number (default 0)")
     p.add_argument("--channels", type=channels_count, default=256, help="channels of the node (256)")
