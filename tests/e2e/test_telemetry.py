@@ -66,7 +66,7 @@ def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
             sup.close()
         time.sleep(0.5)  # the QUERY's statuses through the bridge and the logger
         assert bridge.alive() and logger.alive(), bridge.output() + logger.output()
-        bridge.stop()
+        assert bridge.stop() == 0, bridge.output()  # SIGTERM: a clean exit
         time.sleep(0.3)
         logger.stop()
     assert "LCM messages" in bridge.output(), bridge.output()
@@ -121,3 +121,15 @@ def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
     logged = [(e.channel, e.data) for e in lcm.EventLog(str(log), "r")]
     missing = [i for i, x in enumerate(logged) if x not in set(seen)]
     assert len(logged) == n_events and seen == logged, (f"{len(seen)} of {n_events} replayed", missing[:20])
+
+
+def test_ctrl_c_is_a_clean_exit(vcan, tmp_path):
+    import signal
+
+    with h.Proc("telemetry", h.remnant_cmd() + ["telemetry", "--bus", vcan, "--lcm-url", URL],
+                tmp_path / "telemetry.log") as bridge:
+        bridge.wait_for_line("remnant telemetry ready", 60)
+        bridge.p.send_signal(signal.SIGINT)
+        assert bridge.p.wait(20) == 0, bridge.output()
+    out = bridge.output()
+    assert "Traceback" not in out and "remnant telemetry: 0 frames, 0 LCM messages" in out, out

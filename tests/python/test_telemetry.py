@@ -191,3 +191,15 @@ def test_cli_usage_errors():
     assert r.returncode == 2 and "bad LCM URL" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "remnant", "telemetry", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "REMNANT_CHANNEL" in r.stdout and "[V]" in r.stdout and ROUTE_FIX in r.stdout
+
+
+def test_no_multicast_route_is_one_line_naming_the_fix():
+    """In a network namespace of its own (lo down, no route) LCM cannot be created."""
+    import shutil
+
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"]).returncode != 0:
+        pytest.skip("cannot make a network namespace here (unshare -n)")
+    r = subprocess.run(["unshare", "-n", sys.executable, "-m", "remnant", "telemetry", "--bus", "vcan0"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.count("\n") == 1 and ROUTE_FIX in r.stderr and "no multicast route" in r.stderr, r.stderr
