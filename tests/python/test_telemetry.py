@@ -203,3 +203,10 @@ def test_no_multicast_route_is_one_line_naming_the_fix():
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 1, r.stderr
     assert r.stderr.count("\n") == 1 and ROUTE_FIX in r.stderr and "no multicast route" in r.stderr, r.stderr
+
+
+def test_cli_types_dir_holds_the_lcm_files():
+    r = subprocess.run([sys.executable, "-m", "remnant", "telemetry", "--types-dir"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = tt.Path(r.stdout.strip())
+    assert (d / "lcm" / "remnant_lcm" / "channel_telemetry_t.lcm").is_file() and d == tt.types_dir()

@@ -20,6 +20,8 @@ LCM channels (types from protocol/schema.toml [telemetry], package remnant_lcm):
 
 Record with: lcm-logger --lcm-url='{DEFAULT_URL}' FILE
 Replay with: lcm-logplayer --lcm-url='{DEFAULT_URL}' FILE
+Decode with lcm-spy: CLASSPATH=$(remnant telemetry --types-jar) lcm-spy --lcm-url='{DEFAULT_URL}'
+(the jar is built once from the schema with lcm-gen --java and javac; lcm-spy needs a display)
 Multicast on one host needs a route on the loopback: {ROUTE_FIX}
 Ctrl-C (or SIGTERM) stops the bridge.
 """
@@ -35,6 +37,10 @@ def add_arguments(p):
                    help="nominal (arbitration) bit rate for bus_load [bit/s] (default 1e6)")
     p.add_argument("--data-bitrate", type=float, default=5e6,
                    help="CAN FD data-phase bit rate for bus_load [bit/s] (default 5e6)")
+    p.add_argument("--types-jar", action="store_true",
+                   help="build (once) the Java types jar for lcm-spy's CLASSPATH, print its path, exit")
+    p.add_argument("--types-dir", action="store_true",
+                   help="print the directory of the generated .lcm files and Python types, exit")
     p.add_argument("--duration", type=float, default=None,
                    help="stop after this many seconds [s] (default: run until Ctrl-C)")
 
@@ -51,6 +57,11 @@ def run(args):
     from remnant.telemetry.busload import BusLoad
     from remnant.telemetry.publisher import Publisher, open_lcm
 
+    from remnant.telemetry import types
+
+    if args.types_jar or args.types_dir:
+        print(types.types_jar() if args.types_jar else types.types_dir())
+        return 0
     for name in ("bitrate", "data_bitrate"):
         if not getattr(args, name) > 0:
             raise CliError(f"--{name.replace('_', '-')} must be > 0 bit/s")

@@ -108,3 +108,40 @@ def lcm_types():
     if py not in sys.path:
         sys.path.insert(0, py)
     return importlib.import_module(PACKAGE)
+
+
+def lcm_jar() -> Path:
+    """The LCM Java library of the wheel (``share/java/lcm.jar`` beside the ``lcm`` module)."""
+    try:
+        import lcm
+    except ImportError:
+        raise CliFailure("the Python lcm module is missing (pip install lcm)") from None
+    jar = Path(lcm.__file__).resolve().parents[1] / "share" / "java" / "lcm.jar"
+    if not jar.is_file():
+        raise LcmToolMissing(f"{jar} not found (the LCM wheel ships it; reinstall lcm)")
+    return jar
+
+
+def types_jar() -> Path:
+    """``remnant_lcm.jar``: the Java classes of the types (``lcm-gen --java`` + ``javac``), for
+    ``lcm-spy`` (``CLASSPATH=$(remnant telemetry --types-jar) lcm-spy``); cached like the Python."""
+    d = types_dir()
+    jar = d / "remnant_lcm.jar"
+    if jar.is_file():
+        return jar
+    for tool in ("javac", "jar"):
+        if shutil.which(tool) is None:
+            raise LcmToolMissing(f"{tool} not found (a JDK is needed for the lcm-spy types jar: "
+                                 "apt-get install openjdk-17-jdk-headless)")
+    work = Path(tempfile.mkdtemp(prefix=".java-", dir=d))
+    try:
+        src, cls = work / "src", work / "classes"
+        _run([lcm_tool("lcm-gen"), "--java", "--jpath", str(src),
+              *sorted(str(p) for p in (d / "lcm" / PACKAGE).glob("*.lcm"))])
+        _run(["javac", "-nowarn", "-cp", str(lcm_jar()), "-d", str(cls),
+              *sorted(str(p) for p in (src / PACKAGE).glob("*.java"))])
+        _run(["jar", "cf", str(work / jar.name), "-C", str(cls), "."])
+        (work / jar.name).replace(jar)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return jar
