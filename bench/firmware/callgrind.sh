@@ -44,7 +44,7 @@ line=$(valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect=rm
 ticks=$(echo "$line" | awk '{print $2}'); segs=$(echo "$line" | awk '{print $4}')
 ir=$(awk '/^summary:/ {print $2}' "$out")
 printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, 256 ch / 16 amps, per segment out" "$ir" "$segs" "$(per_call "$ir" "$segs")" "-"
-printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, per tick (scans all 256 channels)" "$ir" "$ticks" "$(per_call "$ir" "$ticks")" "-"
+printf "| %-49s | %12s | %6s | %8s | %5s |\n" "rm_core_tick, per tick (256 channels)" "$ir" "$ticks" "$(per_call "$ir" "$ticks")" "-"
 
 # count_node MODE...: "instructions calls" of everything the port calls on the node (receive + transmit)
 count_node() {
