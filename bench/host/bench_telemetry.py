@@ -3,6 +3,7 @@ channel per iteration, published on REMNANT_CHANNEL; a subscriber in another pro
 what arrives (zero loss expected); prints the publish cost per message (encode + publish).
 
     .venv/bin/python bench/host/bench_telemetry.py [--channels 1024] [--iterations 50] [--period 0.02]
+    .venv/bin/python bench/host/bench_telemetry.py --bridge   # frames -> Bridge -> LCM, the cost per channel
     tests/e2e/vm/run .venv/bin/python bench/host/bench_telemetry.py      # where lo needs the VM
 
 Needs a multicast route (ip route add 224.0.0.0/4 dev lo) where no interface carries one.
@@ -92,12 +93,76 @@ def publisher(args) -> dict:
             "cost_per_message_us": round(1e6 * (encode_s + publish_s) / sent, 2)}
 
 
+def bridge_frames(channels: int, it: int):
+    """One iteration's frames as a node + plant put them on the bus: per channel reset, 0,
+    pulse, 0 + measure (15 segments per DriveSegments), then the Measurements (15 per frame)."""
+    from remnant.can.codec import protocol
+
+    p = protocol()
+    drive, meas = p.fast("DriveSegments"), p.fast("Measurements")
+    frames = []
+    for node in range(max(1, (channels + 255) // 256)):
+        chans = range(min(256, channels - 256 * node))
+        segs = [(c, m, v) for c in chans for m, v in ((0, -524288), (0, 0), (0, 200000 + c), (1, 0))]
+        for i in range(0, len(segs), 15):
+            part = segs[i:i + 15]
+            frames.append((p.frame_id("DriveSegments", node),
+                           drive.pack({"Count": len(part), "Seq": it & 255, "Slew": 100}, part)))
+        ms = [(c, 100000 + it) for c in chans]
+        for i in range(0, len(ms), 15):
+            part = ms[i:i + 15]
+            frames.append((p.frame_id("Measurements", node),
+                           meas.pack({"Count": len(part), "Seq": it & 255}, part)))
+    return frames
+
+
+def bridge_run(args) -> dict:
+    """The whole path: frames -> Bridge -> LCM; the cost is per channel and iteration."""
+    import lcm
+
+    from remnant.can.codec import protocol
+    from remnant.telemetry.bridge import Bridge
+    from remnant.wire import VOLT_SCALE
+
+    lc = lcm.LCM(args.url)
+    sent = [0]
+
+    def publish(channel, data):
+        lc.publish(channel, data)
+        sent[0] += 1
+
+    b = Bridge(publish)
+    p = protocol()
+    for node in range(max(1, (args.channels + 255) // 256)):
+        hb = p.encode_data("Heartbeat", {"Channels": 256, "AMax": round(400 / VOLT_SCALE)}, scaling=False)
+        b.feed(p.frame_id("Heartbeat", node), hb)
+    sent[0] = 0  # count channel telemetry only (the subscriber listens to REMNANT_CHANNEL)
+    frames = [bridge_frames(args.channels, it) for it in range(1, args.iterations + 1)]
+    busy = 0.0
+    t_start = time.perf_counter()
+    for it_frames in frames:
+        t_it = time.perf_counter()
+        for can_id, data in it_frames:
+            b.feed(can_id, data)
+        busy += time.perf_counter() - t_it
+        rest = args.period - (time.perf_counter() - t_it)
+        if rest > 0:
+            time.sleep(rest)
+    wall = time.perf_counter() - t_start
+    n = args.channels * args.iterations
+    return {"source": "bridge", "sent": sent[0], "frames_per_iteration": len(frames[0]), "wall_s": round(wall, 3),
+            "bridge_us_per_channel_iteration": round(1e6 * busy / n, 2),
+            "bridge_ms_per_iteration": round(1e3 * busy / args.iterations, 2)}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--channels", type=int, default=1024, help="channels (256 per node)")
     ap.add_argument("--iterations", type=int, default=50)
     ap.add_argument("--period", type=float, default=0.02, help="iteration period [s] (0: back to back)")
     ap.add_argument("--url", default=URL, help="LCM URL")
+    ap.add_argument("--bridge", action="store_true",
+                    help="publish through the CAN -> LCM bridge from synthetic drive + measurement frames")
     ap.add_argument("--subscribe", type=int, metavar="N", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.subscribe is not None:
@@ -111,7 +176,7 @@ def main() -> int:
         if sub.stdout.readline().strip() != "ready":
             print("bench_telemetry: the subscriber did not start", file=sys.stderr)
             return 1
-        res = publisher(args)
+        res = bridge_run(args) if args.bridge else publisher(args)
         out, _ = sub.communicate(timeout=60)
     finally:
         if sub.poll() is None:
