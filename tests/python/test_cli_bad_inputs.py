@@ -138,6 +138,7 @@ CASES = [
     (["log"], USAGE, "required: -o/--output"),
     (["log", "-o", "x.blf", "--rotate-mb", "-1"], USAGE, "--rotate-mb: -1 is not"),
     (["log", "-o", "x.blf", "--rotate-mb", "nan"], USAGE, "--rotate-mb: nan"),
+    (["log", "-o", "x.asc.gz", "--rotate-mb", "5"], USAGE, "python-can rotates no .gz files"),
     (["log", "-o", "x.blf", "--duration", "inf"], USAGE, "--duration: inf"),
     (["log", "-o", "x.blf", "--count", "-3"], USAGE, "--count: -3 is not"),
     (["log", "-o", "x.blf", "--rcvbuf-mb", "0"], USAGE, "--rcvbuf-mb: 0 is not"),
@@ -319,3 +320,17 @@ def test_a_bug_is_not_hidden(monkeypatch):
     monkeypatch.setattr(status, "run", bug)
     with pytest.raises(ZeroDivisionError):
         cli.main(["status"])
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log", ".txt"])
+def test_accepted_formats_rotate(tmp_path, suffix):
+    """--rotate-mb with every accepted uncompressed format (python-can rotates no .gz)."""
+    from remnant.logger import make_writer
+
+    w = make_writer(tmp_path / f"r{suffix}", rotate_mb=0.002)
+    for _ in range(100):
+        for m in _fd_messages():
+            w(m)
+    w.stop()
+    files = list(tmp_path.glob(f"r*{suffix}"))
+    assert files and sum(f.stat().st_size for f in files) > 1000

@@ -14,6 +14,7 @@ import json
 import os
 
 from remnant.argtypes import count, duration, float_in, interface_name, output_file
+from remnant.cli import CliError
 
 NAME = "log"
 HELP = "log every CAN frame of the bus to a .blf/.asc/.log/.txt file and report dropped frames"
@@ -68,6 +69,8 @@ def add_arguments(p):
 def run(args):
     from remnant.logger import BusLogger
 
+    if args.rotate_mb > 0 and args.output.lower().endswith(".gz"):
+        raise CliError(f"--rotate-mb cannot rotate {args.output}: python-can rotates no .gz files")
     lg = BusLogger(args.bus, args.output, rotate_mb=args.rotate_mb,
                    rcvbuf=int(args.rcvbuf_mb * (1 << 20)))
     lg.install_signal_handlers()
