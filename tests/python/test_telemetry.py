@@ -210,3 +210,20 @@ def test_cli_types_dir_holds_the_lcm_files():
     assert r.returncode == 0, r.stderr
     d = tt.Path(r.stdout.strip())
     assert (d / "lcm" / "remnant_lcm" / "channel_telemetry_t.lcm").is_file() and d == tt.types_dir()
+
+
+def test_bus_load_is_time_on_the_wire_per_window():
+    from remnant.can.bitlen import frame_seconds
+    from remnant.telemetry.busload import BusLoad
+
+    now = [0.0]
+    load = BusLoad(1e6, 5e6, clock=lambda: now[0])
+    for _ in range(100):
+        load.add(64, True, True)
+    now[0] = 0.1
+    one = frame_seconds(64, fd=True, brs=True, bitrate=1e6, data_bitrate=5e6)
+    assert load.take() == pytest.approx(100 * one / 0.1)
+    now[0] = 0.12  # within 50 ms: the same figure for every node's heartbeat
+    assert load.take() == pytest.approx(100 * one / 0.1)
+    now[0] = 0.3
+    assert load.take() == 0.0
