@@ -30,7 +30,7 @@ def int_in(lo: int | None = None, hi: int | None = None):
 
     def parse(text: str) -> int:
         try:
-            v = int(text, 0) if text.strip().lower().startswith("0x") else int(text)
+            v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
         if (lo is not None and v < lo) or (hi is not None and v > hi):

@@ -1,48 +1,20 @@
 """Shared arguments and connection of the operator commands (set, start, stop, abort, status,
 shape): ``--bus``, ``--node``, ``--timeout`` and channel selection; :func:`channel_command` is
-the whole of the one-NodeCommand commands (start, stop, abort)."""
+the whole of the one-NodeCommand commands (start, stop, abort); the argparse types are in
+:mod:`remnant.commands._types`."""
 from __future__ import annotations
 
 import argparse
 import os
 from contextlib import contextmanager
 
-from remnant.argtypes import float_in, int_in, interface_name, seconds
-from remnant.can.client import TARGET_MAX, TARGET_MIN
+from remnant.argtypes import interface_name, seconds
 from remnant.cli import CliError
-from remnant.wire import FIELDS, MAX_NODES, Law
-
-CHANNEL_MAX = FIELDS["NodeCommand"]["ChannelFirst"].max_raw  # channels are local to the node
-CHANNELS_MAX = FIELDS["Heartbeat"]["Channels"].max_raw  # channels of one node
+from remnant.commands._types import channel_number, channel_span, node_number
+from remnant.wire import MAX_NODES, Law
 
 #: CLI names of the laws: the schema's, lower case (``safe_secant``, also ``safe-secant``).
 LAWS = {**{law.name.lower(): law for law in Law}, **{law.name.lower().replace("_", "-"): law for law in Law}}
-
-node_number = int_in(0, MAX_NODES - 1)
-channel_number = int_in(0, CHANNEL_MAX)
-channels_count = int_in(1, CHANNELS_MAX)
-target = float_in(TARGET_MIN, TARGET_MAX)  # remnant, normalized full scale
-
-
-def zernike_mode(text: str) -> tuple[int, int]:
-    """``N,M`` of an existing Zernike mode."""
-    from remnant import shapes
-
-    try:
-        return shapes.parse_mode(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def channel_span(text: str) -> tuple[int, int]:
-    """``FIRST-LAST`` (inclusive, local channels) as (first, count)."""
-    try:
-        a, b = (int(v) for v in text.split("-"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not FIRST-LAST, e.g. 0-15") from None
-    if not 0 <= a <= b <= CHANNEL_MAX:
-        raise argparse.ArgumentTypeError(f"{text} is not a range FIRST <= LAST in 0..{CHANNEL_MAX}")
-    return a, b - a + 1
 
 
 def add_bus_args(p: argparse.ArgumentParser, *, node: bool = True) -> None:

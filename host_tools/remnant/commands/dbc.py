@@ -13,7 +13,8 @@ import sys
 
 from remnant.argtypes import output_file
 from remnant.cli import CliFailure
-from remnant.commands._operator import check_node, node_number
+from remnant.commands._operator import check_node
+from remnant.commands._types import node_number
 
 NAME = "dbc"
 HELP = "write the protocol's DBC with node N's identifiers (decode a node's capture without a mask)"

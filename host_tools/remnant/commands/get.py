@@ -6,7 +6,8 @@
 """
 from remnant import params
 from remnant.cli import CliError
-from remnant.commands._operator import add_bus_args, channel_number, channel_range, connect
+from remnant.commands._operator import add_bus_args, channel_range, connect
+from remnant.commands._types import channel_number
 
 NAME = "get"
 HELP = "read parameters of a node or channel back (GET_PARAM), with their units"

@@ -5,8 +5,7 @@ import argparse
 from pathlib import Path
 
 from remnant.argtypes import float_in, int_in, output_dir, positive_int
-from remnant.commands.plant import LEVELS_MAX
-from remnant.commands.table import weights_source
+from remnant.commands._types import levels, weights_source
 
 
 def model_source(text: str) -> str:
@@ -30,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=positive_int, default=100, help="number of targets (default: 100)")
     p.add_argument("--tol", type=float_in(0.0, 2.0, lo_open=True), default=1e-3, help="convergence tolerance on |e| (default: 1e-3)")
     p.add_argument("--max-iter", type=positive_int, default=100, help="iteration cap, measurements per run (default: 100)")
-    p.add_argument("--n", type=int_in(2, LEVELS_MAX), default=1000,
+    p.add_argument("--n", type=levels, default=1000,
                    help="thresholds per axis: n(n+1)/2 relays (default: 1000, N = 500500 as in the paper)")
     p.add_argument("--out", type=output_dir, default="out/paper", help="output directory (default: out/paper)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -9,45 +9,23 @@ with --summary-json PATH).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 
 from remnant.argtypes import duration, float_in, input_file, int_in, interface_name, output_file
 from remnant.cli import CliError
-from remnant.commands._operator import CHANNELS_MAX, channels_count
+from remnant.commands._types import CHANNELS_MAX, LEVELS_MAX, a_max_volts, channels_count, int_list, levels, node_list
 from remnant.wire import A_MAX_LIMIT_V, MAX_NODES
-LEVELS_MAX = 8000  # n x n weights per table: 8000 is 512 MB of doubles
-a_max_volts = float_in(1.0, float(A_MAX_LIMIT_V))
 
 NAME = "plant"
 HELP = "run the simulated plant node (Preisach actuators + sensor) for one or more firmware nodes"
-
-
-def int_list(lo: int, hi: int, what: str, *, empty: bool = False):
-    """A comma list of whole numbers in ``lo..hi`` (sorted, no duplicates) as an argparse type."""
-
-    def parse(text: str) -> list[int]:
-        try:
-            vals = sorted({int(v) for v in text.split(",") if v.strip() != ""})
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a comma list of {what}") from None
-        if (not vals and not empty) or any(not lo <= v <= hi for v in vals):
-            raise argparse.ArgumentTypeError(f"{text!r}: {what} must be {lo}..{hi}")
-        return vals
-
-    parse.__name__ = "list"
-    return parse
-
-
-node_list = int_list(0, MAX_NODES - 1, "node numbers")
 
 
 def add_arguments(p):
     p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
     p.add_argument("--nodes", type=node_list, default="0", help="firmware nodes served, e.g. 0,1,2,3 (default 0)")
     p.add_argument("--channels-per-node", type=channels_count, default=256, help="channels of each node (256)")
-    p.add_argument("--levels", type=int_in(2, LEVELS_MAX), default=2000,
+    p.add_argument("--levels", type=levels, default=2000,
                    help=f"Preisach grid n, 2..{LEVELS_MAX} (default 2000: remnant steps 1e-3, "
                         "within the tolerance)")
     p.add_argument("--a-max", type=a_max_volts, default=400.0,

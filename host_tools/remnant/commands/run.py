@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 
 from remnant.argtypes import finite, float_in, int_in, interface_name, output_dir, seconds
-from remnant.commands._operator import channels_count, node_number, zernike_mode
+from remnant.commands._types import channels_count, node_number, zernike_mode
 from remnant.wire import PARAMS, Law
 
 NAME = "run"

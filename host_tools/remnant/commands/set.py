@@ -9,7 +9,8 @@
 """
 from remnant import params
 from remnant.cli import CliError
-from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect, target
+from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect
+from remnant.commands._types import target
 from remnant.wire import REMNANT_SCALE
 
 NAME = "set"

@@ -9,7 +9,8 @@ the node's channel count (from its Heartbeat, or --channels-count): 256 -> 16 x 
 """
 from remnant.argtypes import finite, input_file
 from remnant.cli import CliError, CliFailure
-from remnant.commands._operator import add_bus_args, channels_count, connect, target, zernike_mode
+from remnant.commands._operator import add_bus_args, connect
+from remnant.commands._types import channels_count, target, zernike_mode
 
 NAME = "shape"
 HELP = "set every channel's target from a Zernike mode, a flat value or a map file"

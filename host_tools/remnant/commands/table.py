@@ -5,9 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from remnant.argtypes import finite, float_in, input_file, int_in, output_file
+from remnant.argtypes import finite, float_in, input_file, output_file
 from remnant.cli import CliError, CliFailure
-from remnant.commands.plant import LEVELS_MAX, a_max_volts
+from remnant.commands._types import LEVELS_MAX, a_max_volts, levels, weights_source
+from remnant.wire import A_MAX_LIMIT_V
 
 NAME = "table"
 HELP = "build or inspect the firmware's Everett table blob (table.bin) from Preisach weights"
@@ -15,18 +16,14 @@ HELP = "build or inspect the firmware's Everett table blob (table.bin) from Prei
 GAUSSIAN_DEFAULT = {"mu": 100.0, "s_w": 80.0, "s_c": 150.0}
 
 
-def weights_source(text: str) -> str:
-    """``uniform``, ``gaussian`` or a readable weights file."""
-    return text if text in ("uniform", "gaussian") else input_file(text)
-
-
 def add_arguments(p):
     sub = p.add_subparsers(dest="table_cmd", required=True, metavar="ACTION")
     b = sub.add_parser("build", help="write a table blob", description="write a table blob from weights")
     b.add_argument("--weights", type=weights_source, default="uniform",
                    help="uniform | gaussian | PATH (.npy or CSV, n x n, W[i, j] alpha index i) [uniform]")
-    b.add_argument("--a-max", type=a_max_volts, default=400.0, help="A_max in volts, 1..2000 [400]")
-    b.add_argument("--n", type=int_in(2, LEVELS_MAX), default=1000,
+    b.add_argument("--a-max", type=a_max_volts, default=400.0,
+                   help=f"A_max in volts, 1..{A_MAX_LIMIT_V} [400]")
+    b.add_argument("--n", type=levels, default=1000,
                    help=f"relays per axis for uniform/gaussian, 2..{LEVELS_MAX} [1000]")
     b.add_argument("--thresholds", choices=("centres", "nodes"), default="centres",
                    help="threshold placement of the weights [centres]")
