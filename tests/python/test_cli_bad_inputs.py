@@ -30,6 +30,11 @@ CASES = [
     (["start", "--nosuch"], USAGE, "unrecognized arguments"),
     # the operator commands' common options: --node, --timeout, --channel(s)
     (["start", "--timeout", "nan"], USAGE, "--timeout: nan is not a finite number"),
+    (["telemetry", "--duration", "nan"], USAGE, "--duration: nan is not a finite number"),
+    (["telemetry", "--duration", "0"], USAGE, "--duration: 0 is not a finite number"),
+    (["telemetry", "--bus", ""], USAGE, "is not a network interface name"),
+    (["telemetry", "--bitrate", "0"], USAGE, "--bitrate: 0 is not a finite number"),
+    (["telemetry", "--data-bitrate", "1e4"], USAGE, "--data-bitrate 10000 below --bitrate"),
     (["start", "--timeout", "inf"], USAGE, "--timeout"),
     (["start", "--timeout", "0"], USAGE, "--timeout: 0 is not"),
     (["stop", "--timeout", "-1"], USAGE, "--timeout: -1 is not"),
@@ -218,7 +223,7 @@ def test_the_table_covers_every_command():
     from remnant.cli import build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    commands = set(sub.choices) - {"telemetry"}  # telemetry: its own tests (another owner)
+    commands = set(sub.choices)
     assert commands <= {c[0][0] for c in CASES if c[0]}
 
 

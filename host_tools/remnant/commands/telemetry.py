@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 
+from remnant.argtypes import float_in, interface_name
 from remnant.telemetry.channels import DEFAULT_URL, ROUTE_FIX
 
 NAME = "telemetry"
@@ -28,20 +29,20 @@ Ctrl-C (or SIGTERM) stops the bridge.
 
 
 def add_arguments(p):
-    p.add_argument("--bus", default=os.environ.get("REMNANT_BUS", "vcan0"),
+    p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"),
                    help="CAN FD interface to listen to (default $REMNANT_BUS or vcan0)")
     p.add_argument("--lcm-url", default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
                    help=f"LCM provider URL (default $LCM_DEFAULT_URL or {DEFAULT_URL}; "
                         "ttl=0: this host only)")
-    p.add_argument("--bitrate", type=float, default=1e6,
+    p.add_argument("--bitrate", type=float_in(1e3, 1e6), default=1e6,
                    help="nominal (arbitration) bit rate for bus_load [bit/s] (default 1e6)")
-    p.add_argument("--data-bitrate", type=float, default=5e6,
+    p.add_argument("--data-bitrate", type=float_in(1e3, 20e6), default=5e6,
                    help="CAN FD data-phase bit rate for bus_load [bit/s] (default 5e6)")
     p.add_argument("--types-jar", action="store_true",
                    help="build (once) the Java types jar for lcm-spy's CLASSPATH, print its path, exit")
     p.add_argument("--types-dir", action="store_true",
                    help="print the directory of the generated .lcm files and Python types, exit")
-    p.add_argument("--duration", type=float, default=None,
+    p.add_argument("--duration", type=float_in(0.0, 1e9, lo_open=True), default=None,
                    help="stop after this many seconds [s] (default: run until Ctrl-C)")
 
 
@@ -62,11 +63,8 @@ def run(args):
     if args.types_jar or args.types_dir:
         print(types.types_jar() if args.types_jar else types.types_dir())
         return 0
-    for name in ("bitrate", "data_bitrate"):
-        if not getattr(args, name) > 0:
-            raise CliError(f"--{name.replace('_', '-')} must be > 0 bit/s")
-    if args.duration is not None and args.duration <= 0:
-        raise CliError("--duration must be > 0 s")
+    if args.data_bitrate < args.bitrate:
+        raise CliError(f"--data-bitrate {args.data_bitrate:g} below --bitrate {args.bitrate:g}")
     lc = open_lcm(args.lcm_url)
     pub = Publisher(lc, args.lcm_url)
     load = BusLoad(args.bitrate, args.data_bitrate)
