@@ -705,50 +705,11 @@ def _c_header(s: Schema) -> str:
     return "\n".join(o) + "\n"
 
 
-C_HELPERS = """\
-/* Little-endian (Intel) bit fields: bit `start` is bit start % 8 of byte start / 8. */
-static void rm_wire_put(uint8_t *dst, unsigned start, unsigned bits, uint32_t raw)
-{
-    unsigned done = 0u;
-    while (done < bits) {
-        unsigned pos = start + done;
-        unsigned shift = pos % 8u;
-        unsigned n = 8u - shift;
-        if (n > bits - done) {
-            n = bits - done;
-        }
-        unsigned mask = ((1u << n) - 1u) << shift;
-        unsigned chunk = (unsigned)(raw >> done) << shift;
-        dst[pos / 8u] = (uint8_t)((dst[pos / 8u] & ~mask) | (chunk & mask));
-        done += n;
-    }
-}
-
-static uint32_t rm_wire_get(const uint8_t *src, unsigned start, unsigned bits)
-{
-    uint32_t raw = 0u;
-    unsigned done = 0u;
-    while (done < bits) {
-        unsigned pos = start + done;
-        unsigned shift = pos % 8u;
-        unsigned n = 8u - shift;
-        if (n > bits - done) {
-            n = bits - done;
-        }
-        uint32_t chunk = ((uint32_t)src[pos / 8u] >> shift) & ((1u << n) - 1u);
-        raw |= chunk << done;
-        done += n;
-    }
-    return raw;
-}
-
-"""
-
 C_SEXT = """\
-/* two's complement of `bits` bits to int32_t */
-static int32_t rm_wire_sext(uint32_t raw, unsigned bits)
+/* two's complement of 32 bits to int32_t (narrower fields: inline, see _c_get) */
+static int32_t rm_wire_sext32(uint32_t raw)
 {
-    int64_t sign = (int64_t)1 << (bits - 1u);
+    int64_t sign = (int64_t)1 << 31;
     return (int32_t)((int64_t)raw - (((int64_t)raw & sign) << 1));
 }
 """
@@ -761,10 +722,10 @@ static int rm_wire_fits_u(uint32_t v, unsigned bits)
 """
 
 C_FITS_S = """\
-static int rm_wire_fits_s(int32_t v, unsigned bits)
+static int rm_wire_fits_s(int32_t v, unsigned bits) /* bits <= 31 (32: no test needed) */
 {
-    int64_t lim = (int64_t)1 << (bits - 1u);
-    return (int64_t)v >= -lim && (int64_t)v < lim;
+    int32_t lim = (int32_t)1 << (bits - 1u);
+    return v >= -lim && v < lim;
 }
 """
 
@@ -778,33 +739,77 @@ def _c_fits(f: Field, expr: str) -> str | None:
     return f"!rm_wire_fits_u({expr}, {f.bits}u)"
 
 
-def _c_put(f: Field, expr: str, at: str) -> str:
+def _c_bytes(f: Field, at: int):
+    """The bytes a field at bit offset ``at`` (little-endian / Intel bit order: bit ``at`` is bit
+    at % 8 of byte at / 8) touches, as (byte index, left shift of the field's raw value into it;
+    negative = right shift)."""
+    first, sh = divmod(at, 8)
+    last = (at + f.bits - 1) // 8
+    return [(first + d, sh - 8 * d) for d in range(last - first + 1)]
+
+
+def _c_mask(bits: int) -> str:
+    return f"0x{(1 << bits) - 1:X}u"
+
+
+def _c_put(f: Field, expr: str, ptr: str, at: int) -> str:
+    """Straight-line pack of one field: every position is a constant, so each byte is one shift
+    and one OR into the zeroed frame (the generator, not the MCU, works out the bit layout)."""
     raw = f"(uint32_t){expr}" if f.signed or c_type(f) != "uint32_t" else expr
-    return f"rm_wire_put(dst, {at}, {f.bits}u, {raw});"
+    if f.bits < 32:
+        raw = f"({raw} & {_c_mask(f.bits)})"
+    parts = []
+    for byte, sh in _c_bytes(f, at):
+        v = "r" if sh == 0 else (f"(r << {sh}u)" if sh > 0 else f"(r >> {-sh}u)")
+        parts.append(f"{ptr}[{byte}] = (uint8_t)({ptr}[{byte}] | (uint8_t){v});")
+    return "{ const uint32_t r = " + raw + "; " + " ".join(parts) + " }"
 
 
-def _c_get(f: Field, lhs: str, at: str) -> str:
-    get = f"rm_wire_get(src, {at}, {f.bits}u)"
-    if f.signed:
-        get = f"rm_wire_sext({get}, {f.bits}u)"
+def _c_get(f: Field, lhs: str, ptr: str, at: int) -> str:
+    """Straight-line unpack of one field: its bytes shifted into place, masked, sign-extended."""
+    terms = []
+    for byte, sh in _c_bytes(f, at):
+        b = f"(uint32_t){ptr}[{byte}]"  # the field's bits of this byte go -sh bits up
+        terms.append(b if sh == 0 else (f"({b} << {-sh}u)" if sh < 0 else f"({b} >> {sh}u)"))
+    raw = " | ".join(terms)
+    if f.bits < 32 and not (at % 8 == 0 and f.bits % 8 == 0):  # neighbours' bits share its bytes
+        raw = f"({raw}) & {_c_mask(f.bits)}"
+    if f.signed and f.bits == 32:
+        get = "rm_wire_sext32(r)"
+    elif f.signed:
+        # the value bits minus the sign bit's weight: no 64-bit arithmetic, no implementation-
+        # defined conversion (both terms fit int32_t)
+        get = f"(int32_t)(r & {_c_mask(f.bits - 1)}) - (int32_t)(r & 0x{1 << (f.bits - 1):X}u)"
+    else:
+        get = "r"
     t = c_type(f)
-    if t not in ("uint32_t", "int32_t"):
-        get = f"({t}){get}"
-    return f"{lhs} = {get};"
+    if t != ("int32_t" if f.signed else "uint32_t"):
+        get = f"({t})({get})"
+    return "{ const uint32_t r = " + raw + "; " + f"{lhs} = {get};" + " }"
 
 
-def _c_each_field(w, m: Message, emit, struct: str):
-    """One ``emit(field, member, bit offset)`` statement per field of ``m``, the slot fields in a
-    loop over the slots (pack and unpack differ only in ``emit`` and the struct pointer)."""
+def _c_each_field(w, m: Message, emit, struct: str, buf: str):
+    """One ``emit(field, member, byte pointer, bit offset)`` statement per field of ``m``, every
+    bit offset a constant: when the slots are byte aligned (start and size multiples of 8) a loop
+    over the slots with a byte pointer per slot, else the slots unrolled (pack and unpack differ
+    only in ``emit`` and the struct pointer)."""
     for f in m.fields:
-        w(f"    {emit(f, f'{struct}->{camel_to_snake(f.name)}', f'{f.start}u')}")
+        w(f"    {emit(f, f'{struct}->{camel_to_snake(f.name)}', buf, f.start)}")
     sl = m.slots
-    if sl:
+    if not sl:
+        return
+    member = lambda f, k: f"{struct}->slot[{k}].{camel_to_snake(f.name)}"  # noqa: E731
+    if sl.start % 8 == 0 and sl.bits % 8 == 0:
+        const = "const " if buf == "src" else ""
         w(f"    for (unsigned k = 0u; k < RM_WIRE_{upper_snake(m.name)}_SLOTS; k++) {{")
-        w(f"        unsigned at = {sl.start}u + {sl.bits}u * k;")
+        w(f"        {const}uint8_t *p = {buf} + {sl.start // 8}u + {sl.bits // 8}u * k;")
         for f in sl.fields:
-            w(f"        {emit(f, f'{struct}->slot[k].{camel_to_snake(f.name)}', f'at + {f.start - sl.start}u')}")
+            w(f"        {emit(f, member(f, 'k'), 'p', f.start - sl.start)}")
         w("    }")
+    else:
+        for k in range(sl.count):
+            for f in sl.fields:
+                w(f"    {emit(f, member(f, k), buf, f.start + sl.bits * k)}")
 
 
 def _c_source(s: Schema) -> str:
@@ -816,9 +821,8 @@ def _c_source(s: Schema) -> str:
     w("")
     w("#include <string.h>")
     w("")
-    w(C_HELPERS)
     fields = [f for m in s.messages for f in all_fields(m)]
-    if any(f.signed for f in fields):
+    if any(f.signed and f.bits == 32 for f in fields):
         w(C_SEXT)
     if any(_c_fits(f, "") and not f.signed for f in fields):
         w(C_FITS_U)
@@ -847,7 +851,7 @@ def _c_source(s: Schema) -> str:
             w("        }")
             w("    }")
         w(f"    memset(dst, 0, RM_WIRE_{u}_LENGTH);")
-        _c_each_field(w, m, _c_put, "src")
+        _c_each_field(w, m, _c_put, "src", "dst")
         w(f"    return RM_WIRE_{u}_LENGTH;")
         w("}")
         w("")
@@ -856,7 +860,7 @@ def _c_source(s: Schema) -> str:
         w(f"    if (dst == NULL || src == NULL || size != RM_WIRE_{u}_LENGTH) {{")
         w("        return RM_WIRE_E_SIZE;")
         w("    }")
-        _c_each_field(w, m, _c_get, "dst")
+        _c_each_field(w, m, _c_get, "dst", "src")
         w("    return 0;")
         w("}")
         w("")
