@@ -10,7 +10,7 @@ import pytest
 from remnant import wire
 from remnant.can.codec import Protocol
 from remnant.cli import main
-from remnant.wire import AFRAC_SCALE, PARAMS, REMNANT_SCALE, VOLT_SCALE, Error, Opcode
+from remnant.wire import AFRAC_SCALE, PARAMS, REMNANT_SCALE, VOLT_SCALE, ChannelState, Error, Opcode, StopReason
 
 Q20 = REMNANT_SCALE
 A_MAX = 200.0  # the responder's A_max (V): amplitudes on the wire are fractions of it
@@ -27,6 +27,8 @@ class Responder(threading.Thread):
         self.node, self.channels, self.mute, self.a_max = node, channels, mute, a_max
         self.get_param = get_param  # False: a node that rejects GET_PARAM (BAD_OPCODE)
         self.targets = {}
+        self.states = {}  # channel -> (state, stop reason, fault cause); default HOLD, CONVERGED
+        self.v_now = {}  # channel -> volts applied now
         self.commands = []
         self.params = {}  # (param id, channel or None) -> raw
         self.stop_evt = threading.Event()
@@ -59,9 +61,21 @@ class Responder(threading.Thread):
                 self.commands.append(s)
                 op = s["Opcode"]
                 n = s["ChannelCount"] or self.channels - s["ChannelFirst"]
-                if op in (Opcode.START, Opcode.GET_PARAM) and s["ChannelFirst"] >= self.channels:
+                if op in (Opcode.START, Opcode.GET_PARAM, Opcode.QUERY) \
+                        and s["ChannelFirst"] >= self.channels:
                     self.ack(s["Seq"], op, Error.BAD_CHANNEL, s["ChannelFirst"])
                     continue
+                span = range(s["ChannelFirst"], s["ChannelFirst"] + n)
+                faulted = [ch for ch in span if self.state(ch)[0] == ChannelState.FAULT]
+                if op == Opcode.START and faulted:  # as the node: refused whole
+                    self.ack(s["Seq"], op, Error.CHANNELS_FAULTED, len(faulted))
+                    continue
+                if op == Opcode.CLEAR_FAULT:
+                    for ch in faulted:
+                        self.states[ch] = (ChannelState.IDLE, StopReason.NONE, 0)
+                if op == Opcode.ABORT:
+                    for ch in span:
+                        self.v_now[ch] = 0.0
                 if op == Opcode.GET_PARAM and not self.get_param:
                     self.ack(s["Seq"], op, Error.BAD_OPCODE, op)
                     continue
@@ -75,12 +89,26 @@ class Responder(threading.Thread):
                 if op == 4:
                     chans = list(range(s["ChannelFirst"], s["ChannelFirst"] + n))
                     for i in range(0, len(chans), 7):
-                        slots = [{"Channel": ch, "State": 5, "StopReason": 1, "Law": 3,
+                        slots = [{"Channel": ch, "State": self.state(ch)[0],
+                                  "StopReason": self.state(ch)[1], "Law": 3,
                                   "Iteration": ch % 9, "Amplitude": ch * 1000,
                                   "Error": -ch} for ch in chans[i:i + 7]]
                         sig = self.p.slot_signals("ChannelStatus", slots, {})
                         self.bus.send(self.p.encode("ChannelStatus", self.node, sig, scaling=False))
         self.bus.shutdown()
+
+    def state(self, ch):
+        return self.states.get(ch, (ChannelState.HOLD, StopReason.CONVERGED, 0))
+
+    def readonly(self, name, ch):
+        """The raw value of a read-only channel parameter, as the node keeps it."""
+        if name == "target":
+            return round(self.targets.get(ch, 0.0) / Q20)
+        if name == "v_now":
+            return round(self.v_now.get(ch, 0.0) / VOLT_SCALE)
+        if name == "fault_cause":
+            return int(self.state(ch)[2])
+        return None
 
     def param(self, s, n):
         p = wire.PARAMS_BY_ID.get(s["ParamId"])
@@ -91,6 +119,8 @@ class Responder(threading.Thread):
         if s["Opcode"] == Opcode.GET_PARAM:
             ch = s["ChannelFirst"] if p.scope == "channel" else None
             raw = round(self.a_max / VOLT_SCALE) if p.name == "a_max" else p.default_raw
+            if self.readonly(p.name, ch) is not None:
+                raw = self.readonly(p.name, ch)
             self.ack(s["Seq"], s["Opcode"], 0, self.params.get((p.id, ch), raw))
             return
         for ch in chans:
@@ -146,7 +176,8 @@ def test_start_stop_abort(node, cmd, op, capsys):
 def test_rejection_is_a_clear_error(node, capsys):
     r, chan = node
     assert cli(chan, "start", "--channel", "300") == 1  # the node rejects it: runtime
-    assert "rejected START: BAD_CHANNEL (detail 300)" in capsys.readouterr().err
+    assert "rejected QUERY: BAD_CHANNEL (detail 300)" in capsys.readouterr().err
+    assert not any(c["Opcode"] == Opcode.START for c in r.commands)  # nothing sent blind
 
 
 def test_status_table(node, capsys):
@@ -165,8 +196,8 @@ def test_status_json_values(node, capsys):
     row = json.loads(capsys.readouterr().out.strip())
     assert row["channel"] == 9 and row["iteration"] == 0
     # 9000 x 2^-19 of the node's A_max (its Heartbeat.AMax / GET_PARAM a_max)
-    assert row["amplitude_frac"] == pytest.approx(9000 * AFRAC_SCALE)
-    assert row["amplitude"] == pytest.approx(9000 * AFRAC_SCALE * A_MAX)
+    assert row["a_last_frac"] == pytest.approx(9000 * AFRAC_SCALE)
+    assert row["a_last_v"] == pytest.approx(9000 * AFRAC_SCALE * A_MAX)
     assert row["error"] == pytest.approx(-9 * Q20)
 
 
@@ -196,7 +227,7 @@ def test_status_volts_from_the_heartbeat_when_get_param_is_refused(capsys):
         r.stop_evt.set()
         r.join(2)
     row = json.loads(capsys.readouterr().out.strip())
-    assert row["amplitude"] == pytest.approx(9000 * AFRAC_SCALE * 600.0)
+    assert row["a_last_v"] == pytest.approx(9000 * AFRAC_SCALE * 600.0)
     assert any(c["Opcode"] == Opcode.GET_PARAM for c in r.commands)
 
 
@@ -339,3 +370,82 @@ def test_help_lists_every_parameter_with_unit_and_range(cmd, capsys):
         assert p.scope in line
         assert (params.range_text(p) if not p.enum else "slope|bisect") in line
     assert "[1e-06, 1] FS" in out and "[1, 2147483647] us" in out and "read-only" in out
+
+
+# ------------------------------------------------------------------ the operator's console
+def test_status_json_carries_target_achieved_and_enum_names(node, capsys):
+    import json
+
+    r, chan = node
+    r.targets[9] = 0.25
+    r.v_now[9] = 12.5
+    assert cli(chan, "status", "--channel", "9", "--json") == 0
+    row = json.loads(capsys.readouterr().out.strip())
+    assert (row["state"], row["stop_reason"], row["law"]) == ("HOLD", "CONVERGED", "SAFE_SECANT")
+    assert row["target"] == pytest.approx(0.25, abs=Q20)
+    assert row["achieved"] == pytest.approx(0.25 - 9 * Q20, abs=Q20)  # target + e
+    assert row["v_now"] == pytest.approx(12.5) and row["fault_cause"] == "OK"
+
+
+def test_status_table_has_both_voltages_and_the_fault_cause(node, capsys):
+    r, chan = node
+    r.states[3] = (ChannelState.FAULT, StopReason.FAULT, Error.MEASUREMENT_TIMEOUT)
+    r.v_now[4] = 77.0
+    assert cli(chan, "status", "--channels", "0-7") == 0
+    out = capsys.readouterr().out
+    assert "A_last [V]" in out and "V_now [V]" in out and "77.00" in out
+    assert "MEASUREMENT_TIMEOUT" in out and "1 FAULT, 7 HOLD" in out
+
+
+def test_status_watch_refreshes(node, capsys):
+    r, chan = node
+    assert cli(chan, "status", "--channels", "0-3", "--watch", "--interval", "0.05",
+               "--refreshes", "3") == 0
+    queries = [c for c in r.commands if c["Opcode"] == Opcode.QUERY]
+    assert len(queries) == 3
+    assert "4 HOLD" in capsys.readouterr().out
+
+
+def test_clear_sends_clear_fault_and_names_the_causes(node, capsys):
+    r, chan = node
+    for ch in (1, 2):
+        r.states[ch] = (ChannelState.FAULT, StopReason.FAULT, Error.SENSOR_LOST)
+    assert cli(chan, "clear", "--channels", "0-7") == 0
+    out = capsys.readouterr().out
+    assert "2 faulted -> IDLE (causes: SENSOR_LOST 2)" in out
+    c = r.commands[-1]
+    assert (c["Opcode"], c["ChannelFirst"], c["ChannelCount"]) == (Opcode.CLEAR_FAULT, 0, 8)
+    assert r.state(1)[0] == ChannelState.IDLE
+    assert cli(chan, "clear", "--channels", "0-7") == 0
+    assert "no channel was faulted" in capsys.readouterr().out
+
+
+def test_start_on_faulted_channels_says_so_and_exits_1(node, capsys):
+    r, chan = node
+    r.states[5] = (ChannelState.FAULT, StopReason.FAULT, Error.MEASUREMENT_TIMEOUT)
+    r.targets.update({ch: 0.1 for ch in range(8)})
+    assert cli(chan, "start", "--channels", "0-7") == 1
+    err = capsys.readouterr().err
+    assert "nothing started" in err and "1 faulted not started (MEASUREMENT_TIMEOUT 1)" in err
+    assert "remnant clear" in err
+    assert cli(chan, "clear", "--channel", "5") == 0
+    assert cli(chan, "start", "--channels", "0-7") == 0
+    out = capsys.readouterr().out
+    assert "START accepted (8 channels): 8 started" in out and "warning" not in out
+
+
+def test_start_without_targets_warns(node, capsys):
+    r, chan = node
+    r.targets.update({ch: 0.1 for ch in range(0, 8, 2)})
+    assert cli(chan, "start", "--channels", "0-7") == 0
+    out = capsys.readouterr().out
+    assert "warning: 4 channel(s) have target 0 FS" in out and "e.g. 1, 3, 5, 7" in out
+
+
+def test_abort_on_hold_says_what_it_does(node, capsys):
+    r, chan = node
+    r.states[0] = (ChannelState.PULSE, StopReason.NONE, 0)
+    assert cli(chan, "abort", "--channels", "0-3") == 0
+    out = capsys.readouterr().out
+    assert "1 iterating: stopped, ramped to 0 V" in out
+    assert "3 HOLD: already at 0 V, unchanged (the remnant stays)" in out

@@ -55,6 +55,12 @@ CASES = [
     (["plant", "--bus", "vcan 0"], USAGE, "is not a network interface name"),
     (["run", "--bus", "a/b"], USAGE, "is not a network interface name"),
     (["status"], RUNTIME, NOBUS),
+    (["status", "--watch", "--interval", "0"], USAGE, "--interval: 0 is not"),
+    (["status", "--watch", "--interval", "nan"], USAGE, "--interval: nan"),
+    (["status", "--watch", "--refreshes", "-1"], USAGE, "--refreshes: -1 is not"),
+    (["clear", "--channels", "5-1"], USAGE, "--channels: 5-1 is not a range"),
+    (["clear", "--node", "99"], USAGE, "--node: 99 is not in 0..15"),
+    (["clear"], RUNTIME, NOBUS),
     # set / get
     (["set"], USAGE, "nothing to set"),
     (["set", "--param", "999", "1"], USAGE, "unknown parameter '999'"),

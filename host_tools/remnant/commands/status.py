@@ -1,52 +1,125 @@
-"""``remnant status``: a table of channel states (QUERY -> ChannelStatus frames). Amplitudes
-travel as fractions of the node's A_max; the table shows volts with the node's A_max."""
-from remnant.commands._operator import add_bus_args, add_channel_args, channel_range, connect
+"""``remnant status``: what a node says of its channels (QUERY -> ChannelStatus frames, plus the
+read-only channel parameters ``target``, ``v_now`` and ``fault_cause`` by GET_PARAM where the
+node has them).
+
+    remnant status --node 0                     one table
+    remnant status --node 0 --watch             the table refreshed every second until Ctrl-C
+    remnant status --node 0 --channels 0-15 --json   JSON lines (enums by name), one per channel
+
+Columns: ``A_last [V]`` is the last pulse amplitude, ``V_now [V]`` the voltage applied now (0
+after ABORT or once a pulse cycle ended: the remnant is what stays at 0 V); ``target`` and
+``achieved`` (= target + e) are remnants in normalized full scale [FS]; ``cause`` is why a FAULT
+channel faulted (MEASUREMENT_TIMEOUT, SENSOR_LOST, ...; ``remnant clear`` clears it).
+Amplitudes travel as fractions of the node's A_max; volts use the node's A_max.
+"""
+from remnant.argtypes import count, float_in
+from remnant.commands._operator import add_bus_args, add_channel_args, channel_range, channel_view, connect
 
 NAME = "status"
-HELP = "show the state, law, iteration, amplitude and error of a node's channels"
+HELP = "show the state, stop reason and cause, law, iteration, voltages, target and error of a node's channels"
+EPILOG = __doc__.split("\n\n", 1)[1]
+
+#: table columns: header, row key, format
+COLUMNS = (("ch", "channel", "{}"), ("state", "state", "{}"), ("stop", "stop_reason", "{}"),
+           ("cause", "fault_cause", "{}"), ("law", "law", "{}"), ("iter", "iteration", "{}"),
+           ("A_last [V]", "a_last_v", "{:.2f}"), ("V_now [V]", "v_now", "{:.2f}"),
+           ("target [FS]", "target", "{:+.4f}"), ("achieved [FS]", "achieved", "{:+.4f}"),
+           ("error [FS]", "error", "{:+.2e}"))
 
 
 def add_arguments(p):
     add_bus_args(p)
     add_channel_args(p)
-    p.add_argument("--json", action="store_true", help="print JSON lines instead of a table")
+    p.add_argument("--json", action="store_true",
+                   help="print JSON lines (one per channel, enums by name) instead of a table")
+    p.add_argument("--watch", action="store_true", help="refresh the table until Ctrl-C")
+    p.add_argument("--interval", type=float_in(0.05, 3600), default=1.0,
+                   help="seconds between refreshes with --watch, 0.05..3600 (default 1)")
+    p.add_argument("--refreshes", type=count, default=0, help="with --watch: stop after this many "
+                   "tables (default 0 = until Ctrl-C)")
 
 
 def run(args):
     import json
 
-    first, count = channel_range(args)
+    first, n = channel_range(args)
     with connect(args) as c:
-        rows = c.query(args.node, first, count, timeout=max(args.timeout, 0.5))
+        if args.watch and not args.json:
+            return watch(args, c, first, n)
+        rows, notes = channel_view(c, args.node, first, n)
         a_max = c.a_max(args.node)
     if args.json:
         for r in rows:
             print(json.dumps(r))
         return 0
-    print_status_table(rows, title=f"node {args.node} on {args.bus}, A_max {a_max:g} V")
+    con = console()
+    con.print(status_table(rows, title(args, a_max)))
+    con.print(state_counts(rows))
+    for note in notes:
+        con.print(f"[dim]{note}[/dim]")
     return 0
 
 
-def print_status_table(rows, title=""):
-    from collections import Counter
+def console():
+    """A rich console; piped output (a file, a test) gets lines wide enough for every column."""
+    import sys
 
     from rich.console import Console
+
+    return Console() if sys.stdout.isatty() else Console(width=160)
+
+
+def title(args, a_max: float) -> str:
+    return f"node {args.node} on {args.bus}, A_max {a_max:g} V"
+
+
+def watch(args, c, first: int, n: int) -> int:
+    """The table, refreshed every ``args.interval`` s (rich Live) until Ctrl-C or ``--refreshes``."""
+    import time
+
+    from rich.console import Group
+    from rich.live import Live
+
+    shown = 0
+    try:
+        with Live(console=console(), refresh_per_second=4, auto_refresh=False) as live:
+            while True:
+                t0 = time.monotonic()
+                rows, notes = channel_view(c, args.node, first, n)
+                stamp = time.strftime("%H:%M:%S")
+                live.update(Group(status_table(rows, f"{title(args, c.a_max(args.node))}, {stamp}"),
+                                  state_counts(rows), *notes), refresh=True)
+                shown += 1
+                if args.refreshes and shown >= args.refreshes:
+                    return 0
+                time.sleep(max(0.0, args.interval - (time.monotonic() - t0)))
+    except KeyboardInterrupt:
+        return 0
+
+
+def cell(row: dict, key: str, fmt: str) -> str:
+    v = row.get(key)
+    if v is None:
+        return "n/a"
+    if key == "fault_cause" and v == "OK":
+        return ""
+    return fmt.format(v)
+
+
+def status_table(rows, title=""):
     from rich.table import Table
 
-    from remnant.wire import ChannelState, Law, StopReason
-
-    names = {"State": ChannelState, "StopReason": StopReason, "Law": Law}
-    names = {k: {int(m): m.name for m in e} for k, e in names.items()}
-
     t = Table(title=title, show_lines=False, pad_edge=False)
-    for col in ("ch", "state", "stop", "law", "iter", "A [V]", "error"):
-        t.add_column(col, justify="right" if col in ("ch", "iter", "A [V]", "error") else "left")
+    for head, key, fmt in COLUMNS:
+        t.add_column(head, justify="left" if fmt == "{}" and key != "channel" and key != "iteration" else "right")
     for r in rows:
-        t.add_row(str(r["channel"]), names["State"].get(r["state"], str(r["state"])),
-                  names["StopReason"].get(r["stop_reason"], str(r["stop_reason"])),
-                  names["Law"].get(r["law"], str(r["law"])), str(r["iteration"]),
-                  f"{r['amplitude']:.2f}", f"{r['error']:+.2e}")
-    con = Console()
-    con.print(t)
-    states = Counter(names["State"].get(r["state"], "?") for r in rows)
-    con.print(", ".join(f"{v} {k}" for k, v in sorted(states.items())))
+        t.add_row(*(cell(r, key, fmt) for _, key, fmt in COLUMNS))
+    return t
+
+
+def state_counts(rows) -> str:
+    from collections import Counter
+
+    states = Counter(r["state"] for r in rows)
+    return ", ".join(f"{v} {k}" for k, v in sorted(states.items()))
+
