@@ -90,7 +90,8 @@ void bind_batch_plant(nb::module_ &m) {
             "a_max (V); thresholds 'centres' | 'nodes'; noise_sigma (normalized units) and seed of the\n"
             "sensor noise; coupling: fraction of each 4-neighbour's drive voltage a channel sees;\n"
             "rows x cols layout (channel = r * cols + c; default 1 x channels). All channels start in\n"
-            "negative saturation at 0 V.")
+            "negative saturation at 0 V. Driven by apply() (simultaneous batches) or by schedule() +\n"
+            "advance() (ramps in time); the two do not mix while timed ramps are pending.")
         .def_prop_ro("channels", &BatchPlant::channels, "Number of channels.")
         .def_prop_ro("n", [](const BatchPlant &p) { return p.grid().n(); }, "Grid size of every channel.")
         .def_prop_ro("a_max", [](const BatchPlant &p) { return p.grid().a_max(); }, "Half-range (V).")
@@ -130,6 +131,58 @@ void bind_batch_plant(nb::module_ &m) {
             "True (noise-free) outputs of every channel.")
         .def("voltages", [](const BatchPlant &p) { return to_numpy(std::vector<double>(p.voltages())); },
              "Current drive voltage of every channel (V).")
+        .def(
+            "schedule",
+            [](BatchPlant &p, const ArrayLike &channels_like, const ArrayLike &volts_like, const ArrayLike &slews_like,
+               nb::handle measure_like, double t) {
+                const std::vector<int32_t> ch = channel_indices(as_indices(channels_like, "channels"));
+                const DoubleArray volts = as_doubles(volts_like, "volts");
+                const DoubleArray slews = as_doubles(slews_like, "slews");
+                std::vector<uint8_t> measure(ch.size(), 0);
+                if (!measure_like.is_none()) {
+                    const IndexArray m = as_indices(measure_like, "measure");
+                    if (m.size() != ch.size())
+                        throw std::invalid_argument("schedule: measure has " + std::to_string(m.size()) +
+                                                    " entries for " + std::to_string(ch.size()) + " channels");
+                    for (size_t k = 0; k < ch.size(); ++k) measure[k] = m.data()[k] != 0;
+                }
+                if (volts.size() != ch.size() || slews.size() != ch.size())
+                    throw std::invalid_argument("schedule: " + std::to_string(ch.size()) + " channels, " +
+                                                std::to_string(volts.size()) + " voltages, " +
+                                                std::to_string(slews.size()) + " slews");
+                std::vector<double> end(ch.size());
+                std::vector<int64_t> tickets(ch.size());
+                p.schedule(ch.data(), volts.data(), slews.data(), measure.data(), ch.size(), t, end.data(),
+                           tickets.data());
+                return nb::make_tuple(to_numpy(std::move(end)), to_numpy(std::move(tickets)));
+            },
+            nb::arg("channels"), nb::arg("volts"), nb::arg("slews"), nb::arg("measure") = nb::none(),
+            nb::arg("t") = 0.0,
+            "Time-true drive: segment k ramps channels[k] to volts[k] (V) at slews[k] (V/s, > 0), starting at\n"
+            "max(t, now, end of the channel's previous ramp) (s); a channel may repeat (its ramps queue).\n"
+            "Effective inputs are applied at every ramp breakpoint of a channel and its neighbours, in time\n"
+            "order, by advance(). Returns (end times (s), tickets): a measured segment (measure[k] != 0)\n"
+            "is measured at its ramp's end, read with take(tickets) after advance(); others get -1.\n"
+            "Raises ValueError on bad input, changing nothing.")
+        .def("advance", &BatchPlant::advance, nb::arg("t"),
+             "Apply every ramp breakpoint and measurement up to time t (s).")
+        .def_prop_ro("now", &BatchPlant::now, "Time (s) the plant has advanced to.")
+        .def_prop_ro("settled_time", &BatchPlant::settled_time, "End (s) of the last scheduled ramp.")
+        .def_prop_ro("pending", &BatchPlant::pending, "True while scheduled breakpoints or measurements remain.")
+        .def(
+            "take",
+            [](BatchPlant &p, const ArrayLike &tickets_like) {
+                const IndexArray tickets = as_indices(tickets_like, "tickets");
+                std::vector<double> y(tickets.size());
+                for (size_t k = 0; k < tickets.size(); ++k)
+                    if (!p.take(tickets.data()[k], &y[k]))
+                        throw std::invalid_argument("ticket " + std::to_string(tickets.data()[k]) +
+                                                    " has no measurement (not reached by advance(), or taken)");
+                return to_numpy(std::move(y));
+            },
+            nb::arg("tickets"),
+            "The measurements (with noise, normalized units) of schedule() tickets that advance() passed;\n"
+            "each ticket once.")
         .def("set_random_interfaces", &BatchPlant::set_random_interfaces, nb::arg("seed"), nb::arg("depth"),
              "Each channel: its own seeded random history (see FastPreisach.set_random_interface); voltages to 0.")
         .def("set_negative_saturation", &BatchPlant::set_negative_saturation, "Every channel saturated negative, 0 V.")

@@ -149,3 +149,160 @@ def test_bad_inputs_raise_value_error_and_change_nothing():
         _sim.BatchPlant(channels=4, weights=[W, "not weights"], a_max=1.0)
     stacked = _sim.BatchPlant(channels=2, weights=np.stack([W, 2 * W]), table_index=[0, 1], a_max=1.0)
     np.testing.assert_allclose(stacked.outputs(), [-1.0, -2.0])
+
+
+# ---------------------------------------------------------------- time-true drive (schedule)
+def reference_timed(W, rows, cols, c, segments, horizon_us):
+    """Brute force on a 1 us grid: each channel's voltage from its own ramp queue (a ramp starts at
+    max(receive time, end of the channel's previous ramp)), u_i = v_i + c * sum of 4 neighbours
+    applied at every grid time to independent brute-force operators. Every ramp start / end falls
+    on the grid (integer us), so the grid holds every extremum of u_i. Returns the outputs at the
+    end and the measured values {segment index: output at the end of its ramp}."""
+    C = rows * cols
+    ramps = [[] for _ in range(C)]
+    last_end = [0] * C
+    last_v = [0.0] * C
+    measured_at = {}
+    for k, (ch, volts, slew_v_per_us, t_us, meas) in enumerate(segments):
+        t0 = max(t_us, last_end[ch])
+        dur = abs(volts - last_v[ch]) / slew_v_per_us
+        assert dur == int(dur), "test ramps must last whole microseconds"
+        t1 = t0 + int(dur)
+        ramps[ch].append((t0, t1, last_v[ch], volts))
+        last_end[ch], last_v[ch] = t1, volts
+        if meas:
+            measured_at[k] = (ch, t1)
+
+    def v(ch, t):
+        out = 0.0
+        for t0, t1, v0, v1 in ramps[ch]:
+            if t >= t1:
+                out = v1
+            elif t > t0:
+                return v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+            else:
+                return out
+        return out
+
+    def neighbours(ch):
+        r, q = divmod(ch, cols)
+        return [j for j, ok in ((ch - cols, r > 0), (ch + cols, r + 1 < rows), (ch - 1, q > 0),
+                                (ch + 1, q + 1 < cols)) if ok]
+
+    ops = [_sim.BrutePreisach(W, A_MAX) for _ in range(C)]
+    nbs = [neighbours(ch) for ch in range(C)]
+    by_time = {}
+    for k, (ch, t1) in measured_at.items():
+        by_time.setdefault(t1, []).append((k, ch))
+    values = {}
+    for t in range(horizon_us + 1):
+        vt = [v(ch, t) for ch in range(C)]
+        for ch in range(C):
+            ops[ch].apply(vt[ch] + c * sum(vt[j] for j in nbs[ch]))
+        for k, ch in by_time.get(t, []):
+            values[k] = ops[ch].output
+    return np.array([op.output for op in ops]), values
+
+
+def overlapping_segments(rng, C, count):
+    """Segments with different slews, overlapping in time, several per channel, voltages in
+    steps of 10 V and slews in 10 V per 1, 2, 5 or 10 us so every ramp lasts whole microseconds."""
+    segs, t = [], 0
+    for _ in range(count):
+        ch = int(rng.integers(0, C))
+        volts = float(rng.integers(-40, 41) * 10)
+        slew = float(rng.choice([10.0, 5.0, 2.0, 1.0]))  # V/us: 1e7 .. 1e6 V/s
+        t += int(rng.integers(0, 60))
+        segs.append((ch, volts, slew, t, bool(rng.random() < 0.4)))
+    return segs
+
+
+def run_timed(plant, segments):
+    plant.apply(np.arange(plant.channels), np.zeros(plant.channels))  # 0 V applied, as the reference starts
+    tickets = {}
+    for k, (ch, volts, slew, t_us, meas) in enumerate(segments):
+        _end, tk = plant.schedule([ch], [volts], [slew * 1e6], [int(meas)], t_us * 1e-6)
+        if meas:
+            tickets[k] = int(tk[0])
+    plant.advance(plant.settled_time)
+    return {k: float(plant.take([tk])[0]) for k, tk in tickets.items()}
+
+
+@pytest.mark.parametrize("c,rows,cols,seed", [(0.0731, 3, 3, 1), (0.15, 2, 4, 2), (0.3, 3, 3, 3), (0.0, 3, 3, 4)])
+def test_timed_coupling_equals_time_stepped_reference(c, rows, cols, seed):
+    rng = np.random.default_rng(seed)
+    W = random_weights(23, rng)  # thresholds at odd multiples of 800/46 V: no test voltage sits on one
+    segments = overlapping_segments(rng, rows * cols, 60)
+    plant = _sim.BatchPlant(channels=rows * cols, weights=W, a_max=A_MAX, coupling=c, rows=rows, cols=cols)
+    measured = run_timed(plant, segments)
+    horizon = int(round(plant.settled_time * 1e6)) + 1
+    ref_out, ref_meas = reference_timed(W, rows, cols, c, segments, horizon)
+    np.testing.assert_allclose(plant.outputs(), ref_out, rtol=0, atol=1e-12)
+    assert measured.keys() == ref_meas.keys() and len(measured) > 5
+    for k in measured:
+        assert measured[k] == pytest.approx(ref_meas[k], abs=1e-12), f"segment {k}"
+    assert not plant.pending
+
+
+def test_timed_coupling_depends_on_the_overlap_not_on_batches():
+    """Neighbour 1 pulses to +300 V and back while channel 0 sits at 100 V, or after channel 0
+    went back to 0 V: the overlap changes channel 0's extremum (100 + c * 300 against c * 300).
+    The reference agrees in both cases; the old batch rule would not see the difference."""
+    W = random_weights(23, np.random.default_rng(5))
+    c = 0.2
+    outs = []
+    for t1 in (20, 200):  # neighbour's pulse during / after channel 0's excursion
+        segs = [(0, 100.0, 10.0, 0, False), (0, 0.0, 1.0, 100, True),  # up, then back at 100 us
+                (1, 300.0, 10.0, t1, False), (1, 0.0, 10.0, t1, True)]
+        plant = _sim.BatchPlant(channels=2, weights=W, a_max=A_MAX, coupling=c, rows=1, cols=2)
+        measured = run_timed(plant, segs)
+        ref_out, ref_meas = reference_timed(W, 1, 2, c, segs, int(plant.settled_time * 1e6) + 2)
+        np.testing.assert_allclose(plant.outputs(), ref_out, atol=1e-12)
+        assert measured[1] == pytest.approx(ref_meas[1], abs=1e-12)
+        outs.append(plant.outputs()[0])
+    assert outs[0] > outs[1]  # overlapping: channel 0 saw 100 + 60 V, not only 60 V
+
+
+def test_timed_without_coupling_equals_end_values():
+    plant, *_ = make_plant(channels=16)
+    ref, *_ = make_plant(channels=16)
+    rng = np.random.default_rng(6)
+    t = 0.0
+    for _ in range(40):
+        ch = rng.choice(16, 5, replace=False)
+        v = rng.uniform(-A_MAX, A_MAX, 5)
+        end, _tk = plant.schedule(ch, v, np.full(5, 1e5), None, t)
+        assert np.all(end > t)
+        t += 1e-4
+        ref.apply(ch, v)
+    plant.advance(plant.settled_time)
+    np.testing.assert_allclose(plant.outputs(), ref.outputs(), atol=1e-14)
+    np.testing.assert_array_equal(plant.voltages(), ref.voltages())
+
+
+def test_timed_bad_inputs_and_ticket_rules():
+    plant, *_ = make_plant(channels=4, coupling=0.1, rows=2, cols=2)
+    state = plant.outputs()
+    for args, match in [(([0], [1.0], [0.0]), "slew"), (([0], [1.0], [-5.0]), "slew"),
+                        (([0], [np.nan], [1e5]), "not finite"), (([4], [1.0], [1e5]), "out of range"),
+                        (([0, 1], [1.0], [1e5, 1e5]), "voltages"), (([0], [1.0], [np.inf]), "slew")]:
+        with pytest.raises(ValueError, match=match):
+            plant.schedule(*args)
+    with pytest.raises(ValueError, match="not finite"):
+        plant.schedule([0], [1.0], [1e5], None, np.nan)
+    assert not plant.pending
+    end, tk = plant.schedule([0, 1], [200.0, 100.0], [1e5, 1e5], [1, 0], 1.0)
+    assert tk[1] == -1 and end[0] == pytest.approx(1.0 + 200.0 / 1e5)
+    with pytest.raises(ValueError, match="pending"):
+        plant.apply([2], [5.0])
+    with pytest.raises(ValueError, match="pending"):
+        plant.measure([0])
+    with pytest.raises(ValueError, match="no measurement"):
+        plant.take(tk[:1])  # not reached yet
+    plant.advance(end[0])
+    assert plant.take(tk[:1])[0] == plant.outputs()[0] != state[0]
+    with pytest.raises(ValueError, match="no measurement"):
+        plant.take(tk[:1])  # taken once
+    # a ramp scheduled in the past starts now
+    end2, _ = plant.schedule([2], [50.0], [1e5], None, 0.0)
+    assert end2[0] == pytest.approx(plant.now + 50.0 / 1e5)
