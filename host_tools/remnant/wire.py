@@ -167,6 +167,7 @@ class ParamId(IntEnum):
     N_AMP = 34
     SETTLE_US = 35
     A_MAX = 36
+    STATUS_EACH_ITERATION = 60
 
 
 ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
@@ -264,6 +265,7 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
         ParamId.N_AMP: 'channels driven at once',
         ParamId.SETTLE_US: 'extra wait after each segment',
         ParamId.A_MAX: "the node's A_max (from its table); drive voltages on the wire are fractions of it",
+        ParamId.STATUS_EACH_ITERATION: '1: a ChannelStatus for every completed iteration, stop and QUERY; 0: only for stops (HOLD / FAULT / IDLE, with the reason) and QUERY: the per-iteration data is in the DriveSegments + Measurements frames (the telemetry bridge derives it), a quarter less bus time per full-mirror iteration',
     },
 }
 
@@ -443,5 +445,8 @@ PARAMS: dict[str, Param] = {
     'a_max': Param(36, 'a_max', 'node', 'volt', 'V',
                 0.00048828125, 2048, 4096000, 409600, True, None, None,
                 "the node's A_max (from its table); drive voltages on the wire are fractions of it"),
+    'status_each_iteration': Param(60, 'status_each_iteration', 'node', 'int', '',
+                1.0, 0, 1, 1, False, None, None,
+                '1: a ChannelStatus for every completed iteration, stop and QUERY; 0: only for stops (HOLD / FAULT / IDLE, with the reason) and QUERY: the per-iteration data is in the DriveSegments + Measurements frames (the telemetry bridge derives it), a quarter less bus time per full-mirror iteration'),
 }
 PARAMS_BY_ID: dict[int, Param] = {p.id: p for p in PARAMS.values()}

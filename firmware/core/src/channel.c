@@ -152,7 +152,7 @@ void rm_ch_run_update(rm_core_t *c, uint16_t i)
     if (ch->flags & RM_FL_RESTART) {
         ch->ls.e = rm_sub_sat(ch->y_meas, ch->target);
         begin_or_fault(c, i);
-        rm_status_mark(c, i); /* the iteration completed (the law restarts with the new target) */
+        rm_status_mark_iteration(c, i); /* the law restarts with the new target */
         return;
     }
     rm_law_step_t st;
@@ -160,7 +160,7 @@ void rm_ch_run_update(rm_core_t *c, uint16_t i)
         rm_ch_fault(c, i);
         return;
     }
-    rm_status_mark(c, i);
+    rm_status_mark_iteration(c, i);
     if (st.stop_reason == RM_STOP_NONE) {
         ch->seg = 0;
         rm_ch_set_state(c, i, RM_STATE_RESET, RM_STOP_NONE);

@@ -15,6 +15,7 @@ void rm_core_config_default(rm_core_config_t *cfg)
     cfg->slew = RM_WIRE_PARAM_SLEW_DEFAULT;
     cfg->timeout_us = RM_WIRE_PARAM_TIMEOUT_US_DEFAULT;
     cfg->settle_us = RM_WIRE_PARAM_SETTLE_US_DEFAULT;
+    cfg->status_each_iteration = RM_WIRE_PARAM_STATUS_EACH_ITERATION_DEFAULT;
 }
 
 int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg)

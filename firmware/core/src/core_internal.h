@@ -114,8 +114,10 @@ void rm_ix_sync(rm_core_t *c, uint16_t i);
 /* Reset the indexes: every channel IDLE, unmarked (rm_core_init). */
 void rm_ix_init(rm_core_t *c);
 
-/* status.c: mark channel i for the next rm_core_pop_status. */
+/* status.c: mark channel i for the next rm_core_pop_status (a stop, QUERY: always reported). */
 void rm_status_mark(rm_core_t *c, uint16_t i);
+/* status.c: channel i completed an iteration: marked only under cfg.status_each_iteration. */
+void rm_status_mark_iteration(rm_core_t *c, uint16_t i);
 
 /* channel.c */
 /* Set state and stop reason; entering a stop state (or a new stop reason there) marks it. */

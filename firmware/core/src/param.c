@@ -46,6 +46,7 @@ typedef struct param_desc {
 #define STORE_N_AMP(F, S) F(IN_CFG, rm_core_config_t, n_amp)
 #define STORE_SETTLE_US(F, S) F(IN_CFG, rm_core_config_t, settle_us)
 #define STORE_A_MAX(F, S) S(IN_A_MAX)
+#define STORE_STATUS_EACH_ITERATION(F, S) F(IN_CFG, rm_core_config_t, status_each_iteration)
 
 #define FIELD_SIZE(type, f) sizeof(((type *)0)->f)
 #define FIELD_INIT(w, type, f) .where = (w), .offset = offsetof(type, f), .width = FIELD_SIZE(type, f)

@@ -1,5 +1,7 @@
 /* remnant core: status marks (a dirty bit per channel), pop, channel status, summary. The
- * status policy (what marks a channel) is in core.h; the marks are set by channel.c and QUERY. */
+ * status policy (what marks a channel) is in core.h; the marks are set by channel.c and QUERY:
+ * a stop and QUERY always, a completed iteration only under cfg.status_each_iteration (its
+ * data is on the bus anyway: the drive and the measurement frames). */
 #include <string.h>
 #include "core_internal.h"
 
@@ -7,6 +9,13 @@ void rm_status_mark(rm_core_t *c, uint16_t i)
 {
     c->dirty[i >> 5] |= (uint32_t)1U << (i & 31U);
     rm_ix_sync(c, i);
+}
+
+void rm_status_mark_iteration(rm_core_t *c, uint16_t i)
+{
+    if (c->cfg.status_each_iteration != 0U) {
+        rm_status_mark(c, i);
+    }
 }
 
 static void fill_status(const rm_core_t *c, uint16_t i, rm_channel_status_t *s)

@@ -106,6 +106,7 @@ typedef enum {
 #define RM_PARAM_N_AMP 34U      /* 1..channels */
 #define RM_PARAM_SETTLE_US 35U  /* >= 0 */
 #define RM_PARAM_A_MAX 36U      /* Q20.11, the node's A_max (its table's): read-only */
+#define RM_PARAM_STATUS_EACH_ITERATION 60U /* 0 / 1: ChannelStatus per iteration (rm_core_config_t) */
 
 /* A NodeCommand, as decoded by the port. channel_count == 0 means all channels (channel_first
  * must still be a valid channel, normally 0); otherwise channel_first .. +channel_count-1 must
@@ -161,6 +162,7 @@ typedef struct rm_core_config {
     uint16_t slew;           /* V/ms, >= 1 */
     uint32_t timeout_us;     /* AWAIT_MEASUREMENT timeout, > 0 (default 1 s) */
     uint32_t settle_us;      /* extra time after each segment */
+    uint8_t status_each_iteration; /* 1: status per completed iteration too; 0: stops + QUERY */
 } rm_core_config_t;
 
 /* Per-channel state (internal layout; read it through rm_core_channel_status). */
