@@ -5,6 +5,7 @@ import time
 import uuid
 
 import can
+import numpy as np
 import pytest
 
 from remnant import wire
@@ -449,3 +450,84 @@ def test_abort_on_hold_says_what_it_does(node, capsys):
     out = capsys.readouterr().out
     assert "1 iterating: stopped, ramped to 0 V" in out
     assert "3 HOLD: already at 0 V, unchanged (the remnant stays)" in out
+
+
+# ------------------------------------------------------------------ mirror-wide shapes
+@pytest.fixture
+def two_nodes():
+    chan = f"t{uuid.uuid4().hex[:8]}"
+    rs = [Responder(chan, node=n, channels=64) for n in (0, 2)]
+    for r in rs:
+        r.start()
+    yield rs, chan
+    for r in rs:
+        r.stop_evt.set()
+        r.join(2)
+
+
+def test_shape_by_noll_index_equals_n_m(node):
+    r, chan = node
+    assert cli(chan, "shape", "--zernike", "4", "--amplitude", "0.1", "--offset", "0.1") == 0
+    noll = dict(r.targets)
+    assert cli(chan, "shape", "--zernike", "2,0", "--amplitude", "0.1", "--offset", "0.1") == 0
+    assert noll == r.targets and len(set(noll.values())) > 5
+
+
+def test_shape_layout_sends_each_node_its_part(two_nodes, tmp_path, capsys):
+    from remnant import layout, shapes
+
+    rs, chan = two_nodes
+    assert cli(chan, "shape", "layout", str(tmp_path / "l.csv"), "--nodes", "0,2",
+               "--channels-count", "64") == 0
+    lay = layout.read(tmp_path / "l.csv")
+    assert len(lay) == 128 and lay.nodes() == [0, 2]
+    assert cli(chan, "shape", "--layout", str(tmp_path / "l.csv"), "--zernike", "2,0",
+               "--amplitude", "0.1", "--offset", "0.2", "--start") == 0
+    want = shapes.zernike_at(2, 0, *lay.pupil(), amplitude=0.1, offset=0.2)
+    for r in rs:
+        idx = lay.of_node(r.node)
+        assert sorted(r.targets) == list(range(64))
+        got = np.array([r.targets[int(ch)] for ch in lay.channel[idx]])
+        assert np.allclose(got, want[idx], atol=Q20)
+        assert r.commands[-1]["Opcode"] == Opcode.START
+    out = capsys.readouterr().out
+    assert "node 0: 64 targets" in out and "node 2: 64 targets" in out
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json"])
+def test_shape_save_then_load_reads_back_equal(two_nodes, tmp_path, suffix):
+    from remnant import layout, shapes
+
+    rs, chan = two_nodes
+    layout.write(tmp_path / "l.csv", layout.grid([0, 2], 64))
+    assert cli(chan, "shape", "--layout", str(tmp_path / "l.csv"), "--zernike", "6",
+               "--offset", "0.1") == 0
+    rs[1].states[7] = (ChannelState.FAULT, StopReason.FAULT, Error.SENSOR_LOST)
+    saved = tmp_path / f"s{suffix}"
+    assert cli(chan, "shape", "save", str(saved), "--layout", str(tmp_path / "l.csv")) == 0
+    rows = shapes.load_shape(saved)
+    assert len(rows) == 128
+    by = {(r["node"], r["channel"]): r for r in rows}
+    for r in rs:
+        for ch, t in r.targets.items():
+            row = by[(r.node, ch)]
+            assert row["target"] == pytest.approx(t, abs=0) and row["achieved"] == pytest.approx(t - ch * Q20)
+    assert by[(2, 7)]["state"] == "FAULT" and by[(0, 7)]["state"] == "HOLD"
+    assert by[(2, 0)]["x"] == 8.0 and by[(0, 9)]["y"] == -1.0
+    before = {r.node: dict(r.targets) for r in rs}
+    for r in rs:
+        r.targets.clear()
+    assert cli(chan, "shape", "load", str(saved)) == 0
+    assert {r.node: r.targets for r in rs} == before
+    again = tmp_path / f"again{suffix}"
+    assert cli(chan, "shape", "save", str(again), "--layout", str(tmp_path / "l.csv")) == 0
+    assert shapes.load_shape(again) == rows
+
+
+def test_shape_save_of_one_node_uses_its_grid(node, tmp_path):
+    from remnant import shapes
+
+    r, chan = node
+    assert cli(chan, "shape", "save", str(tmp_path / "s.csv")) == 0
+    rows = shapes.load_shape(tmp_path / "s.csv")
+    assert len(rows) == 256 and (rows[17]["x"], rows[17]["y"]) == (1.0, -1.0)

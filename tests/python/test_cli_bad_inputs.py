@@ -83,7 +83,7 @@ CASES = [
     (["shape", "--rows", "3", "--channels-count", "256", "--flat", "0.1"], USAGE,
      "256 channels do not fill 3 rows"),
     (["shape", "--channels-count", "0", "--flat", "0.1"], USAGE, "--channels-count: 0 is not"),
-    (["shape", "--zernike", "foo"], USAGE, "Zernike mode must be 'n,m'"),
+    (["shape", "--zernike", "foo"], USAGE, "Zernike mode must be 'n,m' (e.g. 2,0) or a Noll index"),
     (["shape", "--zernike", "1,0"], USAGE, "no Zernike mode (n=1, m=0)"),
     (["shape", "--zernike", "999,1"], USAGE, "Zernike order n=999 above 40"),
     (["shape", "--flat", "5"], USAGE, "--flat: 5 is not"),
@@ -97,6 +97,24 @@ CASES = [
     (["table", "build", "--weights", "junk.npy", "-o", "t.bin"], USAGE, "junk.npy: cannot read a weight"),
     (["paper", "--weights", "words.txt"], USAGE, "words.txt: cannot read a weight"),
     (["shape"], USAGE, "one of the arguments --zernike --flat --file is required"),
+    (["shape", "--zernike", "0"], USAGE, "Noll index 0 not in 1..861"),
+    (["shape", "--zernike", "2,"], USAGE, "or a Noll index (e.g. 4)"),
+    (["shape", "x.csv", "--flat", "0.1"], USAGE, "invalid choice: 'x.csv'"),
+    (["shape", "set", "x.csv", "--flat", "0.1"], USAGE, "unexpected 'x.csv'"),
+    (["shape", "save"], USAGE, "shape save needs a FILE"),
+    (["shape", "save", "s.txt"], USAGE, "s.txt: a shape file is .csv or .json"),
+    (["shape", "save", "s.csv", "--flat", "0.1"], USAGE, "shape save takes no --zernike"),
+    (["shape", "save", "afile/s.csv"], RUNTIME, "afile is not a directory"),
+    (["shape", "save", "s.csv"], RUNTIME, NOBUS),
+    (["shape", "load", "missing.csv"], RUNTIME, "missing.csv: no such file"),
+    (["shape", "load", "bad.csv"], USAGE, "bad.csv: row 1 lacks node, channel or target"),
+    (["shape", "load", "good.csv"], RUNTIME, NOBUS),
+    (["shape", "--layout", "missing.csv", "--flat", "0.1"], RUNTIME, "missing.csv: no such file"),
+    (["shape", "--layout", "words.txt", "--flat", "0.1"], USAGE, "words.txt: not a layout file"),
+    (["shape", "--layout", "good.csv", "--flat", "0.1"], USAGE, "missing x,y"),
+    (["shape", "layout", "l.csv", "--nodes", "0,99"], USAGE, "--nodes: '0,99': node numbers must be 0..15"),
+    (["shape", "layout", "l.csv", "--rows", "3"], USAGE, "256 channels do not fill 3 rows"),
+    (["shape", "layout", "afile/l.csv"], RUNTIME, "afile is not a directory"),
     # run (the demo)
     (["run", "--channels", "0"], USAGE, "--channels: 0 is not in 1..1024"),
     (["run", "--channels", "99999"], USAGE, "--channels: 99999 is not"),
@@ -205,6 +223,8 @@ def results(tmp_path_factory):
     (cwd / "afile").write_text("")
     (cwd / "words.txt").write_text("one two three four")
     (cwd / "junk.npy").write_bytes(b"not numpy")
+    (cwd / "bad.csv").write_text("node,channel\n0,1\n")
+    (cwd / "good.csv").write_text("node,channel,target\n0,1,0.1\n")
     with ThreadPoolExecutor(max_workers=4) as pool:
         done = list(pool.map(lambda c: _run(c[0], cwd), CASES))
     return {tuple(c[0]): r for c, r in zip(CASES, done)}, cwd
@@ -222,7 +242,7 @@ def test_bad_input_is_one_line_and_the_right_exit_code(results, argv, code, frag
 
 def test_nothing_is_created_by_a_refused_command_line(results):
     _, cwd = results
-    assert sorted(p.name for p in cwd.iterdir()) == ["afile", "junk.npy", "words.txt"]
+    assert sorted(p.name for p in cwd.iterdir()) == ["afile", "bad.csv", "good.csv", "junk.npy", "words.txt"]
 
 
 def test_the_table_covers_every_command():

@@ -51,10 +51,53 @@ def test_orthogonality_on_fine_grid():
 
 
 def test_bad_modes():
-    for text in ("2,1", "1,2", "x", "2"):
+    for text in ("2,1", "1,2", "x", "0", "-3", "2,", "9999"):
         with pytest.raises(ValueError):
             shapes.parse_mode(text)
     assert shapes.parse_mode("4,-2") == (4, -2)
+
+
+# Noll (1976), table 1: j -> (n, m); even j are cos terms (m > 0), odd j sin terms (m < 0)
+NOLL = {1: (0, 0), 2: (1, 1), 3: (1, -1), 4: (2, 0), 5: (2, -2), 6: (2, 2), 7: (3, -1), 8: (3, 1),
+        9: (3, -3), 10: (3, 3), 11: (4, 0), 12: (4, 2), 13: (4, -2), 14: (4, 4), 15: (4, -4),
+        16: (5, 1), 17: (5, -1), 18: (5, 3), 19: (5, -3), 20: (5, 5), 21: (5, -5), 22: (6, 0)}
+
+
+def test_noll_index():
+    for j, nm in NOLL.items():
+        assert shapes.noll_to_nm(j) == nm, j
+        assert shapes.parse_mode(str(j)) == nm
+    # every (n, m) up to n = 12 exactly once, in order of n
+    seen = [shapes.noll_to_nm(j) for j in range(1, 92)]
+    assert len(set(seen)) == 91 and [n for n, _ in seen] == sorted(n for n, _ in seen)
+    assert all((n - abs(m)) % 2 == 0 and abs(m) <= n for n, m in seen)
+
+
+def test_shape_file_round_trip(tmp_path):
+    rows = [{"node": n, "channel": ch, "x": ch * 0.1, "y": -n / 3, "target": 0.1 + ch / 7e3,
+             "achieved": 0.1 + ch / 7e3 - 2 ** -20, "state": "HOLD", "stop_reason": "CONVERGED"}
+            for n in (0, 2) for ch in range(20)]
+    rows[3]["achieved"] = None  # a node that could not say
+    for name in ("s.csv", "s.json"):
+        shapes.save_shape(tmp_path / name, rows)
+        assert shapes.load_shape(tmp_path / name) == rows
+    with pytest.raises(ValueError, match="a shape file is .csv or .json"):
+        shapes.save_shape(tmp_path / "s.txt", rows)
+
+
+@pytest.mark.parametrize("text, err", [
+    ("node,channel\n0,1\n", "lacks node, channel or target"),
+    ("node,channel,target\n0,x,0.1\n", "channel 'x' is not a number"),
+    ("node,channel,target\n0,1,nan\n", "target 'nan' is not a number"),
+    ("node,channel,target\n", "no channel in it"),
+])
+def test_shape_file_errors(tmp_path, text, err):
+    (tmp_path / "s.csv").write_text(text)
+    with pytest.raises(ValueError, match=err):
+        shapes.load_shape(tmp_path / "s.csv")
+    (tmp_path / "s.json").write_text('{"channels": 5}')
+    with pytest.raises(ValueError, match="not a shape file"):
+        shapes.load_shape(tmp_path / "s.json")
 
 
 def test_map_offset_outside_disk():

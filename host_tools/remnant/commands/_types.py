@@ -53,7 +53,7 @@ node_list = int_list(0, MAX_NODES - 1, "node numbers")
 
 
 def zernike_mode(text: str) -> tuple[int, int]:
-    """``N,M`` of an existing Zernike mode."""
+    """An existing Zernike mode as (n, m): ``N,M`` or a Noll index ``J``."""
     from remnant import shapes
 
     try:

@@ -1,78 +1,214 @@
-"""``remnant shape``: targets of every channel of a node from a shape over the actuator layout.
+"""``remnant shape``: targets of a node, or of a whole mirror across nodes, from a shape over the
+actuator layout; save a mirror's shape to a file and load it back.
 
-    remnant shape --node 0 --zernike 2,0 --amplitude 0.1 --offset 0.1
+    remnant shape --node 0 --zernike 4 --amplitude 0.1 --offset 0.1   Noll 4 (defocus) on node 0
+    remnant shape --node 0 --zernike 2,0                              the same mode as (n, m)
+    remnant shape --layout mirror.csv --zernike 4 --start             every node of the layout
     remnant shape --node 0 --flat 0.1
     remnant shape --node 0 --file map.npy            (rows x cols values, channel order)
+    remnant shape layout mirror.csv --nodes 0,1,2,3  write the demo's layout (16 x 16 per node)
+    remnant shape save shape.csv [--layout mirror.csv]   node, channel, x, y, target, achieved,
+    remnant shape load shape.json [--start]              state per channel (.csv or .json)
 
-The layout is a rows x cols grid (channel = row * cols + col); by default the most square grid of
-the node's channel count (from its Heartbeat, or --channels-count): 256 -> 16 x 16.
+Without --layout the node's actuators are a rows x cols grid (channel = row * cols + col; the
+most square grid of its channel count, from its Heartbeat or --channels-count: 256 -> 16 x 16).
+A layout file (docs/operator.md) maps (node, channel) -> (x, y) for the whole mirror; the
+Zernike pupil is the disk inscribed in the layout and each node gets its part. Remnants
+(targets, offset, amplitude) are in normalized full scale [FS].
 """
-from remnant.argtypes import finite, input_file
+from remnant.argtypes import finite, input_file, output_file
 from remnant.cli import CliError, CliFailure
-from remnant.commands._operator import add_bus_args, connect
-from remnant.commands._types import channels_count, target, zernike_mode
+from remnant.commands._operator import add_bus_args, channel_view, connect, start_channels
+from remnant.commands._types import channels_count, node_list, target, zernike_mode
 
 NAME = "shape"
-HELP = "set every channel's target from a Zernike mode, a flat value or a map file"
+HELP = "set targets from a Zernike mode, a flat value or a map, across nodes by a layout; save/load shapes"
+EPILOG = __doc__.split("\n\n", 1)[1]
+ACTIONS = ("set", "save", "load", "layout")
 
 
 def add_arguments(p):
+    p.add_argument("action", nargs="?", choices=ACTIONS, default="set",
+                   help="set (default): targets from a shape; save FILE / load FILE: a shape file "
+                        "(.csv or .json); layout FILE: write the grid layout of --nodes")
+    p.add_argument("path", nargs="?", metavar="FILE", help="the file of save, load and layout")
     add_bus_args(p)
-    g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--zernike", type=zernike_mode, metavar="N,M", help="Zernike mode (n, m), e.g. 2,0 (defocus)")
-    g.add_argument("--flat", type=target, metavar="VALUE", help="the same target everywhere")
-    g.add_argument("--file", type=input_file, help="map file (.npy or text) with one target per channel")
-    p.add_argument("--amplitude", type=finite, default=0.1, help="Zernike amplitude (default 0.1)")
-    p.add_argument("--offset", type=finite, default=0.0, help="added to the shape (default 0)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--zernike", type=zernike_mode, metavar="J|N,M",
+                   help="Zernike mode: Noll index J (4 = defocus) or (n, m) as N,M (2,0 = defocus)")
+    g.add_argument("--flat", type=target, metavar="VALUE", help="the same target everywhere [FS]")
+    g.add_argument("--file", type=input_file, help="map file (.npy or text) with one target per "
+                   "channel (per actuator of --layout, in its order) [FS]")
+    p.add_argument("--layout", type=input_file, metavar="FILE",
+                   help="layout file node,channel,x,y: the shape over every node in it "
+                        "(--node is then not used)")
+    p.add_argument("--amplitude", type=finite, default=0.1, help="Zernike amplitude [FS] (default 0.1)")
+    p.add_argument("--offset", type=finite, default=0.0, help="added to the shape [FS] (default 0)")
     p.add_argument("--outside", choices=("offset", "extend"), default="offset",
-                   help="channels outside the unit disk: offset only, or the mode continued")
+                   help="actuators outside the unit disk: offset only, or the mode continued")
     p.add_argument("--channels-count", type=channels_count, help="channels of the node (default: its heartbeat)")
-    p.add_argument("--rows", type=channels_count, help="layout rows (default: most square grid)")
-    p.add_argument("--start", action="store_true", help="send START afterwards")
+    p.add_argument("--rows", type=channels_count, help="grid rows (default: most square grid)")
+    p.add_argument("--nodes", type=node_list, default=[0],
+                   help="layout: the nodes of the grid layout, e.g. 0,1,2,3 (default 0)")
+    p.add_argument("--start", action="store_true", help="send START afterwards (set, load)")
 
 
-def targets_for(args, channels: int):
-    """The targets (channel order) and the layout; CliError when the shape does not fit."""
+def check(args) -> None:
+    """The command line's own consistency, before any bus or file is opened."""
+    needs_file = args.action in ("save", "load", "layout")
+    if needs_file and not args.path:
+        raise CliError(f"shape {args.action} needs a FILE")
+    if not needs_file and args.path:
+        raise CliError(f"unexpected {args.path!r}: give an action (save, load, layout) before a FILE")
+    has_shape = args.zernike or args.flat is not None or args.file
+    if args.action == "set" and not has_shape:
+        raise CliError("one of the arguments --zernike --flat --file is required")
+    if args.action != "set" and has_shape:
+        raise CliError(f"shape {args.action} takes no --zernike, --flat or --file")
+    from remnant import shapes
+
+    if args.action in ("save", "load"):
+        try:
+            shapes.shape_format(args.path)
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+    if args.action == "load":
+        input_file(args.path)
+    if args.action in ("save", "layout"):
+        output_file(args.path)
+
+
+def read_layout(path: str):
+    from remnant import layout
+
+    try:
+        return layout.read(path)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def node_grid(args, node: int, channels: int):
+    """The one-node grid layout (CliError when --rows does not divide the channels)."""
+    from remnant import layout
+
+    try:
+        return layout.grid([node], channels, args.rows)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def targets_for(args, lay):
+    """The targets of every actuator of ``lay`` (its order); CliError when the shape does not fit."""
     from remnant import shapes
     from remnant.can.client import TARGET_MAX, TARGET_MIN
 
-    if args.rows:
-        if channels % args.rows:
-            raise CliError(f"{channels} channels do not fill {args.rows} rows")
-        rows, cols = args.rows, channels // args.rows
-    else:
-        rows, cols = shapes.grid_shape(channels)
     try:
         if args.zernike:
             n, m = args.zernike
-            t = shapes.zernike_map(n, m, rows, cols, amplitude=args.amplitude, offset=args.offset,
-                                   outside=args.outside)
+            t = shapes.zernike_at(n, m, *lay.pupil(), amplitude=args.amplitude,
+                                  offset=args.offset, outside=args.outside)
         elif args.flat is not None:
-            t = shapes.flat_map(channels, args.flat + args.offset)
+            t = shapes.flat_map(len(lay), args.flat + args.offset)
         else:
-            t = shapes.file_map(args.file, channels) + args.offset
+            t = shapes.file_map(args.file, len(lay)) + args.offset
     except OSError as exc:
         raise CliFailure(f"{args.file}: {exc.strerror or exc}") from None
     except ValueError as exc:
         raise CliError(str(exc)) from None
     if t.min() < TARGET_MIN or t.max() > TARGET_MAX:
         raise CliError(f"shape leaves [-2, 2): min {t.min():g}, max {t.max():g}")
-    return t, (rows, cols)
+    return t
+
+
+def send(c, per_node: dict, start: bool, grid: str = "") -> None:
+    """SetTargets to every node of ``per_node`` (node -> [(channel, target)]), then START each."""
+    for node, items in sorted(per_node.items()):
+        c.set_targets(node, items)
+        vals = [t for _, t in items]
+        print(f"node {node}: {len(items)} targets{grid}, min {min(vals):+.4f} max {max(vals):+.4f}")
+    if start:
+        for node in sorted(per_node):
+            start_channels(c, node)
 
 
 def run(args):
-    # with --channels-count the shape is checked before the bus is opened
-    shape = targets_for(args, args.channels_count) if args.channels_count else None
-    with connect(args) as c:
-        channels = args.channels_count
-        if shape is None:
+    check(args)
+    if args.action == "layout":
+        return write_layout(args)
+    if args.action == "load":
+        return load(args)
+    if args.action == "save":
+        return save(args)
+    lay = read_layout(args.layout) if args.layout else None
+    t = None
+    if lay is None and args.channels_count:  # checked before the bus is opened
+        lay = node_grid(args, args.node, args.channels_count)
+    if lay is not None:
+        t = targets_for(args, lay)
+    nodes = lay.nodes() if args.layout else [args.node]
+    with connect(args, nodes) as c:
+        if lay is None:
             channels = int(c.heartbeat(args.node, timeout=max(1.0, args.timeout))["Channels"])
-            shape = targets_for(args, channels)
-        t, (rows, cols) = shape
-        c.set_targets(args.node, list(enumerate(float(v) for v in t)))
-        print(f"node {args.node}: {channels} targets ({rows}x{cols}), "
-              f"min {t.min():+.4f} max {t.max():+.4f}")
-        if args.start:
-            ack = c.command(args.node, "START")
-            print(f"node {args.node}: START accepted ({ack.detail} channels)")
+            lay = node_grid(args, args.node, channels)
+            t = targets_for(args, lay)
+        per_node: dict[int, list] = {}
+        for n, ch, v in zip(lay.node, lay.channel, t):
+            per_node.setdefault(int(n), []).append((int(ch), float(v)))
+        grid = "" if args.layout else f" ({int(lay.y.max() - lay.y.min()) + 1}x{int(lay.x.max() - lay.x.min()) + 1})"
+        send(c, per_node, args.start, grid)
+    return 0
+
+
+def write_layout(args) -> int:
+    from remnant import layout
+
+    try:
+        lay = layout.grid(args.nodes, args.channels_count or 256, args.rows)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    layout.write(args.path, lay)
+    print(f"{args.path}: {len(lay)} actuators on nodes {','.join(map(str, lay.nodes()))}")
+    return 0
+
+
+def save(args) -> int:
+    """Every channel of the layout's nodes (or --node) as the node says it is, with its position."""
+    from remnant import shapes
+
+    lay = read_layout(args.layout) if args.layout else None
+    nodes = lay.nodes() if lay is not None else [args.node]
+    rows, notes = [], []
+    with connect(args, nodes) as c:
+        for node in nodes:
+            got, why = channel_view(c, node, extras=("target",))
+            rows += got
+            notes += why
+    if lay is None:
+        lay = node_grid(args, args.node, len(rows))
+    where = {(int(n), int(ch)): (float(x), float(y)) for n, ch, x, y in zip(lay.node, lay.channel, lay.x, lay.y)}
+    for r in rows:
+        r["x"], r["y"] = where.get((r["node"], r["channel"]), (None, None))
+    shapes.save_shape(args.path, rows)
+    for note in notes:
+        print(note)
+    print(f"{args.path}: {len(rows)} channels of node(s) {','.join(map(str, nodes))}")
+    return 0
+
+
+def load(args) -> int:
+    from remnant import shapes
+    from remnant.can.client import TARGET_MAX, TARGET_MIN
+
+    try:
+        rows = shapes.load_shape(args.path)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    per_node: dict[int, list] = {}
+    for r in rows:
+        if not TARGET_MIN <= r["target"] <= TARGET_MAX:
+            raise CliError(f"{args.path}: target {r['target']:g} of node {r['node']} channel "
+                           f"{r['channel']} outside [-2, 2)")
+        per_node.setdefault(r["node"], []).append((r["channel"], r["target"]))
+    with connect(args, sorted(per_node)) as c:
+        send(c, per_node, args.start)
     return 0
