@@ -2,10 +2,11 @@
 #   convergence       the fixed-point core on the paper plant (the main job prints it)
 #   accuracy          fixed-point model vs double reference, RAM per channel, table bytes
 #   callgrind_driver  workload for callgrind.sh (instructions per call)
+#   hold              holding under noise, every law (issue 9 item 3)
 if(NOT TARGET rm_test_support)
   return()
 endif()
-foreach(b convergence accuracy callgrind_driver)
+foreach(b convergence accuracy callgrind_driver hold)
   add_executable(${b} ${b}.c)
   if(b STREQUAL "callgrind_driver") # also a node behind the glue, up to 1024 channels
     target_link_libraries(${b} PRIVATE rm_test_support_1024 remnant_can_1024)

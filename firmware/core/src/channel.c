@@ -1,6 +1,7 @@
 /* remnant core: the per-channel state machine (core.h): begin, targets, measurements, the
  * segments of an iteration, the law's update, stop and fault. */
 #include "core_internal.h"
+#include "hold.h"
 
 void rm_ch_set_state(rm_core_t *c, uint16_t i, uint8_t state, uint8_t stop)
 {
@@ -106,14 +107,7 @@ int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, i
         return 0;
     }
     if (ch->state == RM_STATE_HOLD) {
-        ch->y_meas = y;
-        const int32_t e = rm_sub_sat(y, ch->target);
-        const int32_t band = ch->lp.reengage > ch->lp.tol ? ch->lp.reengage : ch->lp.tol;
-        ch->ls.e = e;
-        rm_status_mark(core, channel); /* a measurement completed: report the new error */
-        if (ch->stop_reason == RM_STOP_CONVERGED && rm_abs32_sat(e) > band) {
-            begin_or_fault(core, channel);
-        }
+        rm_ch_hold_reading(core, channel, y); /* src/hold.c */
         return 0;
     }
     return -RM_ERR_STATE;
@@ -152,7 +146,7 @@ void rm_ch_run_update(rm_core_t *c, uint16_t i)
     if (ch->flags & RM_FL_RESTART) {
         ch->ls.e = rm_sub_sat(ch->y_meas, ch->target);
         begin_or_fault(c, i);
-        rm_status_mark_iteration(c, i); /* the law restarts with the new target */
+        rm_status_mark(c, i); /* the iteration completed (the law restarts with the new target) */
         return;
     }
     rm_law_step_t st;
@@ -160,7 +154,7 @@ void rm_ch_run_update(rm_core_t *c, uint16_t i)
         rm_ch_fault(c, i);
         return;
     }
-    rm_status_mark_iteration(c, i);
+    rm_status_mark(c, i);
     if (st.stop_reason == RM_STOP_NONE) {
         ch->seg = 0;
         rm_ch_set_state(c, i, RM_STATE_RESET, RM_STOP_NONE);

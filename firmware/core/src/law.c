@@ -104,6 +104,8 @@ int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, c
     n.best_a = 0;
     n.best_sign = n.reset_sign;
     n.park_reason = RM_STOP_NONE;
+    n.hold_n = 0;
+    n.hold_sum = 0;
     int32_t a = 0;
     rc = laws[law]->first(&n, p, m, &a);
     if (rc < 0) {
@@ -138,6 +140,8 @@ static int update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
     }
     if (rm_abs32_sat(e) <= p->tol) {
         out->stop_reason = RM_STOP_CONVERGED;
+        s->hold_n = 1; /* the converging reading is the first of the hold's average */
+        s->hold_sum = e;
         return 0;
     }
     if (rm_abs32_sat(e) < s->best_e) {
@@ -166,6 +170,22 @@ static int update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
     }
     if (ops->guard && cand == s->a) {
         cand += e > 0 ? -1 : 1;
+    }
+    if (ops->guard && (s->flags & RM_LAW_FL_LOCAL) != 0U) {
+        /* re-engaged: steps stay in the local window; pinned at its edge, that edge moves out
+         * by the window's width (so the window doubles while the law keeps pushing there) */
+        const int32_t width = s->hi - s->lo;
+        if (cand < s->lo) {
+            if (s->a == s->lo) {
+                s->lo = rm_law_clamp_side(s, a_max, (int64_t)s->lo - width);
+            }
+            cand = s->lo;
+        } else if (cand > s->hi) {
+            if (s->a == s->hi) {
+                s->hi = rm_law_clamp_side(s, a_max, (int64_t)s->hi + width);
+            }
+            cand = s->hi;
+        }
     }
     const int32_t next = rm_law_clamp_side(s, a_max, cand);
     if (ops->guard && next == s->a && (next == rm_law_side_lo(s, a_max) || next == rm_law_side_hi(s, a_max))) {
@@ -197,4 +217,46 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
         out->stop_reason = RM_STOP_NONE;
     }
     return rc;
+}
+
+/* The local window A +- w of a re-engaged sequence (law.h), into s->lo / s->hi. */
+static void local_window(rm_law_state_t *s, const rm_model_t *m)
+{
+    const int32_t a_max = m->table->a_max;
+    int32_t w = a_max / 16; /* a flat model says nothing about the distance */
+    int32_t slope = 0;
+    if (rm_model_drho(m, s->a, s->reset_sign, &slope) == 0 && slope > 0) {
+        int32_t d = 0;
+        /* |e| Q11.20 / slope Q8.24 per volt -> Q20.11 (as rm_law_slope_step) */
+        if (rm_div_round((int64_t)rm_abs32_sat(s->e) * ((int64_t)1 << (RM_SLOPE_FRAC_BITS - RM_Y_FRAC_BITS + RM_VOLT_FRAC_BITS)),
+                         slope, 1, &d) == 0) {
+            w = d > a_max / 2 ? a_max : 2 * d;
+        }
+    }
+    if (w < 8) {
+        w = 8;
+    }
+    s->lo = rm_law_clamp_side(s, a_max, (int64_t)s->a - w);
+    s->hi = rm_law_clamp_side(s, a_max, (int64_t)s->a + w);
+    s->flags |= RM_LAW_FL_LOCAL;
+}
+
+int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t e_est,
+                    rm_law_step_t *out)
+{
+    if (s == NULL || p == NULL || m == NULL || m->table == NULL || out == NULL || (unsigned)s->law >= RM_LAW_COUNT) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    s->k = 0; /* the re-engaged pulse is the sequence's first (k = 1 after the step) */
+    s->flags &= (uint8_t)~RM_LAW_FL_PARK;
+    s->best_e = INT32_MAX; /* the held point becomes the best one (update) */
+    s->best_sign = s->reset_sign;
+    s->hold_n = 0;
+    s->hold_sum = 0;
+    s->e = e_est;
+    local_window(s, m);
+    if (laws[s->law]->reengage != NULL) {
+        laws[s->law]->reengage(s, p, m);
+    }
+    return rm_law_update(s, p, m, rm_add_sat(s->target, e_est), out);
 }

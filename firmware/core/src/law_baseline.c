@@ -10,4 +10,4 @@ static uint8_t step(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_
     return RM_STOP_NONE;
 }
 
-const rm_law_ops_t rm_law_baseline_ops = {rm_law_first_a0, NULL, step, 1U};
+const rm_law_ops_t rm_law_baseline_ops = {rm_law_first_a0, NULL, step, 1U, NULL};

@@ -17,6 +17,7 @@
 #define RM_LAW_FL_HAVE_HI 0x04U /* hi is a measured point (above target) */
 #define RM_LAW_FL_FLIPPED 0x08U /* SAFE_SECANT already switched to the other reset sign once */
 #define RM_LAW_FL_PARK 0x10U    /* the pulse in flight parks at the best amplitude */
+#define RM_LAW_FL_LOCAL 0x20U   /* SAFE_SECANT: unmeasured bracket ends are local (re-engaged) */
 
 /* step(): *cand starts afresh on the (new) reset side, with no previous point. */
 #define RM_LAW_STEP_FRESH 0xFFU
@@ -34,6 +35,9 @@ typedef struct rm_law_ops {
     /* 1: the shared guard: a step of 0 moves 1 LSB against the error; pinned at the end of the
      * side twice -> UNREACHABLE. 0: the law keeps its own (SAFE_SECANT's bracket). */
     uint8_t guard;
+    /* NULL, or called by rm_law_reengage before the step from the held amplitude (SAFE_SECANT:
+     * the local bracket); s->e is the estimated error. */
+    void (*reengage)(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m);
 } rm_law_ops_t;
 
 extern const rm_law_ops_t rm_law_baseline_ops;

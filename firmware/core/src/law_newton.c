@@ -7,4 +7,4 @@ static uint8_t step(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_
     return rm_law_slope_step(s, m, cand) < 0 ? RM_STOP_FAULT : RM_STOP_NONE; /* zero model slope */
 }
 
-const rm_law_ops_t rm_law_newton_ops = {rm_law_first_a0, NULL, step, 1U};
+const rm_law_ops_t rm_law_newton_ops = {rm_law_first_a0, NULL, step, 1U, NULL};

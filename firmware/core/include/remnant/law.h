@@ -34,8 +34,9 @@
  * exceeds max_iter; a parked channel applied at most one pulse more (k + 1).
  * Implementation: one file per law (src/law_<name>.c) behind a table in src/law.c; see
  * src/law_internal.h for how to add one.
- * Hold and re-engage: after CONVERGED the channel holds; a later measurement with
- * |e| > reengage (>= tol) re-engages it (the core does that, see core.h). */
+ * Hold and re-engage: after CONVERGED the channel holds; its readings are averaged and it
+ * re-engages (rm_law_reengage) when the mean is beyond tol by more than the noise explains, or a
+ * single reading leaves reengage + 5 sigma (src/hold.c; docs/control-laws.md). */
 #ifndef REMNANT_LAW_H
 #define REMNANT_LAW_H
 
@@ -99,6 +100,8 @@ typedef struct rm_law_state {
     int32_t best_e;  /* its |e| */
     int8_t best_sign; /* its reset sign */
     uint8_t park_reason; /* stop reason pending behind the parking pulse */
+    uint8_t hold_n;  /* HOLD after CONVERGED: readings averaged in hold_sum (src/hold.c) */
+    int32_t hold_sum; /* their errors summed, Q11.20 */
 } rm_law_state_t;
 
 /* The result of one update. */
@@ -123,6 +126,30 @@ int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, c
  * RM_STOP_NONE, s->a is the next amplitude (== out->a_next) and s->k was incremented. */
 int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y,
                   rm_law_step_t *out);
+
+/* Re-engage a converged, holding channel from its held amplitude s->a (never from scratch):
+ * e_est (Q11.20) is the held remnant's estimated error (the mean of the hold readings). The
+ * law's iteration count restarts (the re-engaged pulse is k = 1), the best point is the held one, and the
+ * law takes its next step from there as if e_est had been measured, inside a LOCAL window
+ * A +- w, w = 2 |e_est| / rho'_model(A) (at least 8 LSB, A_max / 16 on a flat model):
+ * BASELINE / NEWTON / SECANT their formula (SECANT through its last point before convergence)
+ * clamped to the window (pinned at an edge, that edge moves out by the width), SAFE_SECANT with the window as its
+ * bracket (an end widened to the side only if the bracket collapses against it). Fills *out as
+ * rm_law_update (a stop reason if the law refuses to move: then the channel keeps holding). */
+int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t e_est,
+                    rm_law_step_t *out);
+
+/* A reading of a channel HOLDing after CONVERGED (no pulse since: the remnant is the held one)
+ * (src/hold.c). The readings' errors are averaged (hold_n, hold_sum; a window of 16..31) and
+ * the channel re-engages (rm_law_reengage from the held amplitude) when
+ *   the mean is beyond tol by more than the noise explains: |sum| - n tol > 2 sigma sqrt(n)
+ *     (sigma = noise_floor / 3, the noise floor being 3 sigma), e_est = the mean; or
+ *   one reading leaves max(reengage, tol) + 5 sigma (a disturbance), e_est = that reading.
+ * Converging takes |e| <= tol, re-engaging more: that gap is the hysteresis. out->stop_reason:
+ * RM_STOP_CONVERGED: keep holding; RM_STOP_NONE: pulse out->a_next (s re-engaged); another
+ * stop reason: the law refused to move (keep holding, s says why). */
+int rm_law_hold_reading(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y,
+                        rm_law_step_t *out);
 
 #ifdef __cplusplus
 }
