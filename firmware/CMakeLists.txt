@@ -8,3 +8,5 @@ add_subdirectory(port/template)
 if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
   add_subdirectory(port/linux)
 endif()
+# install + export (find_package(remnant_firmware)): core, glue, wire codec, port contract
+include(${PROJECT_SOURCE_DIR}/cmake/remnant_firmware_install.cmake)
