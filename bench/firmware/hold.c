@@ -47,8 +47,6 @@ static int drive(uint32_t *now, hold_stats_t *st, int holding)
                     st->pulses++;
                     const double mv = fabs(yt - y_true_last[c]);
                     if (mv > st->max_move) st->max_move = mv;
-                    const double te = fabs(yt - targets_y[c]);
-                    (void)te;
                 }
                 y_true_last[c] = yt;
                 int32_t q = ts_qy(rs_plant_measure(plants[c]));
@@ -109,7 +107,7 @@ static int run(uint8_t law, double sigma, const double *targets, int samples, in
                 int32_t q = ts_qy(rs_plant_measure(plants[k]));
                 if (q <= RM_Y_WIRE_MIN) q = RM_Y_WIRE_MIN + 1;
                 if (q > RM_Y_WIRE_MAX) q = RM_Y_WIRE_MAX;
-#ifdef RM_HAVE_VERIFY
+#ifdef RM_HAVE_VERIFY /* issue 10: a HOLD reading is acted on only when asked for */
                 if (rm_core_verify(&core, k, 1) != 0) return -5;
 #endif
                 rm_core_on_measurement(&core, now, k, q);
