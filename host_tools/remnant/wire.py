@@ -67,6 +67,7 @@ class Opcode(IntEnum):
     SET_TARGET_ALL = 7
     CLEAR_FAULT = 8
     GET_PARAM = 9
+    VERIFY = 10
     SET_TARGETS = 64
 
 class Law(IntEnum):
@@ -134,12 +135,19 @@ class Error(IntEnum):
     BAD_LAW = -16
     BAD_PARAM = -17
     STATE = -18
+    CHANNELS_FAULTED = -19
+    HARD_LIMIT = -20
+    LAW_FAULT = -21
+    MEASUREMENTS_STOPPED = -22
     BAD_LENGTH = -32
     BAD_COUNT = -33
     TX_OVERFLOW = -34
     UNEXPECTED_MEASUREMENT = -35
     SENSOR_LOST = -36
     MEASUREMENT_TIMEOUT = -37
+    STALE_MEASUREMENT = -38
+    DUPLICATE_NODE = -39
+    RX_OVERFLOW = -40
 
 class RunEvent(IntEnum):
     'run_event_t.event'
@@ -162,12 +170,18 @@ class ParamId(IntEnum):
     FALLBACK = 8
     GAIN = 9
     OFFSET = 10
+    V_NOW = 20
+    TARGET = 21
+    FAULT_CAUSE = 22
+    REMNANT = 23
     SLEW = 32
     TIMEOUT_US = 33
     N_AMP = 34
     SETTLE_US = 35
     A_MAX = 36
     STATUS_EACH_ITERATION = 60
+    HOLD_NEEDS_START = 40
+    STALL_US = 41
 
 
 ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
@@ -181,6 +195,7 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
         Opcode.SET_TARGET_ALL: 'Value = target (remnant format) for every addressed channel',
         Opcode.CLEAR_FAULT: 'FAULT -> IDLE',
         Opcode.GET_PARAM: 'read ParamId of ChannelFirst (or the node): CommandAck.Detail = raw value',
+        Opcode.VERIFY: 'measure the addressed channels at 0 V without a pulse (channels at rest at 0 V); a HOLD channel outside its re-engage band re-engages',
         Opcode.SET_TARGETS: 'CommandAck only: the ack of a SetTargets frame',
     },
     Law: {
@@ -236,12 +251,19 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
         Error.BAD_LAW: 'unknown update law',
         Error.BAD_PARAM: 'unknown parameter, read-only, or value out of range',
         Error.STATE: "not valid in the channel's state",
+        Error.CHANNELS_FAULTED: 'START refused: channels of the range are in FAULT (Detail = how many); CLEAR_FAULT them first',
+        Error.HARD_LIMIT: "value beyond the build's or the node's hard limit (slew, amplifiers, A_max): never applied",
+        Error.LAW_FAULT: 'the update law stopped with FAULT (zero or tiny secant / slope denominator)',
+        Error.MEASUREMENTS_STOPPED: 'no measurement for timeout_us while some were due (plant or sensor lost): no new pulse, every active channel faulted',
         Error.BAD_LENGTH: "frame length differs from the message's",
         Error.BAD_COUNT: 'slot count outside 1..slots',
         Error.TX_OVERFLOW: 'transmit frames dropped (Detail = how many)',
         Error.UNEXPECTED_MEASUREMENT: 'measurement no channel waits for',
         Error.SENSOR_LOST: 'the sensor reported the channel lost',
         Error.MEASUREMENT_TIMEOUT: 'no measurement within timeout_us',
+        Error.STALE_MEASUREMENT: 'measurement whose Seq is not the drive frame that asked that channel for one: counted, never acted on',
+        Error.DUPLICATE_NODE: "a Heartbeat with this node's identifier from another sender: the node drives nothing (Detail = the identifier)",
+        Error.RX_OVERFLOW: 'received frames the kernel / controller dropped (Detail = how many)',
     },
     RunEvent: {
         RunEvent.START: '',
@@ -260,12 +282,18 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
         ParamId.FALLBACK: 'SAFE_SECANT fallback step',
         ParamId.GAIN: "channel model gain (times the table's gain)",
         ParamId.OFFSET: "channel model offset (plus the table's offset)",
+        ParamId.V_NOW: "voltage applied now (the last drive segment's end value)",
+        ParamId.TARGET: "the channel's target y_d (written by SetTargets / SET_TARGET_ALL)",
+        ParamId.FAULT_CAUSE: 'error code (enum Error) that faulted the channel, 0 when not in FAULT',
+        ParamId.REMNANT: 'the last measured remnant y_k (the achieved shape)',
         ParamId.SLEW: 'ramp rate of every drive segment',
         ParamId.TIMEOUT_US: 'AWAIT_MEASUREMENT timeout (a loaded host answers late)',
         ParamId.N_AMP: 'channels driven at once',
         ParamId.SETTLE_US: 'extra wait after each segment',
         ParamId.A_MAX: "the node's A_max (from its table); drive voltages on the wire are fractions of it",
         ParamId.STATUS_EACH_ITERATION: '1: a ChannelStatus for every completed iteration, stop and QUERY; 0: only for stops (HOLD / FAULT / IDLE, with the reason) and QUERY: the per-iteration data is in the DriveSegments + Measurements frames (the telemetry bridge derives it), a quarter less bus time per full-mirror iteration',
+        ParamId.HOLD_NEEDS_START: '1: a target written to a HOLD channel is stored and moves nothing until START (a target write is high-voltage motion); 0: it re-engages the channel at once',
+        ParamId.STALL_US: 'no new pulse starts while measurements are due and none arrived for this long (plant or sensor slow or lost); after timeout_us every active channel faults',
     },
 }
 
@@ -430,6 +458,18 @@ PARAMS: dict[str, Param] = {
     'offset': Param(10, 'offset', 'channel', 'remnant', 'FS',
                 9.5367431640625e-07, -2097152, 2097151, 0, False, None, None,
                 "channel model offset (plus the table's offset)"),
+    'v_now': Param(20, 'v_now', 'channel', 'volt', 'V',
+                0.00048828125, -4096000, 4096000, 0, True, None, None,
+                "voltage applied now (the last drive segment's end value)"),
+    'target': Param(21, 'target', 'channel', 'remnant', 'FS',
+                9.5367431640625e-07, -2097152, 2097151, 0, True, None, None,
+                "the channel's target y_d (written by SetTargets / SET_TARGET_ALL)"),
+    'fault_cause': Param(22, 'fault_cause', 'channel', 'int', '',
+                1.0, -32768, 0, 0, True, None, None,
+                'error code (enum Error) that faulted the channel, 0 when not in FAULT'),
+    'remnant': Param(23, 'remnant', 'channel', 'remnant', 'FS',
+                9.5367431640625e-07, -2097152, 2097151, 0, True, None, None,
+                'the last measured remnant y_k (the achieved shape)'),
     'slew': Param(32, 'slew', 'node', 'int', 'V/ms',
                 1.0, 1, 65535, 100, False, None, None,
                 'ramp rate of every drive segment'),
@@ -448,5 +488,11 @@ PARAMS: dict[str, Param] = {
     'status_each_iteration': Param(60, 'status_each_iteration', 'node', 'int', '',
                 1.0, 0, 1, 1, False, None, None,
                 '1: a ChannelStatus for every completed iteration, stop and QUERY; 0: only for stops (HOLD / FAULT / IDLE, with the reason) and QUERY: the per-iteration data is in the DriveSegments + Measurements frames (the telemetry bridge derives it), a quarter less bus time per full-mirror iteration'),
+    'hold_needs_start': Param(40, 'hold_needs_start', 'node', 'int', '',
+                1.0, 0, 1, 1, False, None, None,
+                '1: a target written to a HOLD channel is stored and moves nothing until START (a target write is high-voltage motion); 0: it re-engages the channel at once'),
+    'stall_us': Param(41, 'stall_us', 'node', 'int', 'us',
+                1.0, 1000, 2147483647, 200000, False, None, None,
+                'no new pulse starts while measurements are due and none arrived for this long (plant or sensor slow or lost); after timeout_us every active channel faults'),
 }
 PARAMS_BY_ID: dict[int, Param] = {p.id: p for p in PARAMS.values()}

@@ -86,7 +86,7 @@ static void check_drive(fc_state_t *s, const rm_can_frame_t *f, const char *what
         fc_fail("DriveSegments does not unpack [%s]", what);
     }
     want_count(d.count, RM_WIRE_DRIVE_SEGMENTS_COUNT_MIN, RM_WIRE_DRIVE_SEGMENTS_COUNT_MAX, "DriveSegments", what);
-    if (d.slew < RM_WIRE_PARAM_SLEW_MIN || !slew_known(s, d.slew)) {
+    if (d.slew < RM_WIRE_PARAM_SLEW_MIN || d.slew > RM_SLEW_LIMIT || !slew_known(s, d.slew)) {
         fc_fail("DriveSegments Slew %u V/ms: not a slew the core had [%s]", d.slew, what);
     }
     for (unsigned k = 0; k < RM_WIRE_DRIVE_SEGMENTS_SLOTS; k++) {

@@ -216,9 +216,7 @@ static void setup(harness_t *h, input_t *in)
     const int32_t a_max_v = 1 + (int32_t)((unsigned)(c[5] | (c[6] << 8)) % 2000U);
     rm_core_config_t cfg;
 
-    if (slew == 0U) {
-        slew = 1U;
-    }
+    slew = (uint16_t)(1U + (slew - 1U) % RM_SLEW_LIMIT); /* within the build's hard limit */
     h->now = (c[0] & 0x80U) ? 0xFFFF0000U : 1000U;
     if (rm_table_build_uniform(h->blob, sizeof h->blob, a_max_v * RM_VOLT_ONE, &h->table) != 0) {
         fc_fail("harness: uniform table for %d V refused", a_max_v);

@@ -127,7 +127,7 @@ static void check_core(const rm_table_t *t, input_t *in)
     cfg.table = t;
     cfg.channels = 1;
     cfg.n_amp = 1;
-    cfg.slew = 65535;
+    cfg.slew = RM_SLEW_LIMIT;
     if (rm_core_init(&core, &cfg) != 0) fc_fail("rm_core_init refused an accepted table");
     if (rm_model_init(&plant, t, 65536, 0) != 0) fc_fail("plant model refused");
     const rm_command_t law = {.opcode = RM_OP_SELECT_LAW, .law = (uint8_t)(take(in) % RM_LAW_COUNT)};

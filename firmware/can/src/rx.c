@@ -41,6 +41,7 @@ static int32_t reject_detail(int r, const rm_command_t *cmd)
     case -RM_ERR_BAD_OPCODE: return (int32_t)cmd->opcode;
     case -RM_ERR_BAD_LAW: return (int32_t)cmd->law;
     case -RM_ERR_BAD_PARAM: return (int32_t)cmd->param_id;
+    case -RM_ERR_HARD_LIMIT: return cmd->value;
     default: return 0;
     }
 }
@@ -64,7 +65,10 @@ static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command
     r = rm_core_command(core, cmd);
     if (r == 0) {
         const int node_wide = cmd->opcode == RM_OP_SET_PARAM && param_node_wide(cmd->param_id);
-        *detail = node_wide ? 0 : range_size(g, cmd->channel_first, cmd->channel_count);
+        const int counted = cmd->opcode == RM_OP_START || cmd->opcode == RM_OP_VERIFY;
+        *detail = node_wide ? 0
+                  : counted ? (int32_t)rm_core_command_affected(core) /* channels started / verified */
+                            : range_size(g, cmd->channel_first, cmd->channel_count);
     }
     return r;
 }
@@ -93,7 +97,9 @@ static int on_command(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, ui
                               .param_id = m.param_id,
                               .value = m.value};
     const int r = run_command(g, core, &cmd, &detail);
-    if (r != 0) {
+    if (r == -RM_ERR_CHANNELS_FAULTED) {
+        detail = (int32_t)rm_core_command_affected(core); /* how many are in FAULT */
+    } else if (r != 0) {
         g->count.rx_malformed++;
         detail = reject_detail(r, &cmd);
     }
@@ -143,7 +149,7 @@ static int on_targets(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, ui
 }
 
 /* The NodeError code for one measurement slot (0: accepted). */
-static int measurement(rm_can_glue_t *g, rm_core_t *core, uint32_t now,
+static int measurement(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint8_t seq,
                        const rm_wire_measurements_slot_t *s)
 {
     if (s->channel >= g->channels) {
@@ -153,14 +159,17 @@ static int measurement(rm_can_glue_t *g, rm_core_t *core, uint32_t now,
     if (g->shutting_down) {
         return -RM_CAN_ERR_UNEXPECTED_MEASUREMENT; /* a HOLD channel would re-engage: drive again */
     }
+    if (g->meas_seq[s->channel] != (uint16_t)(RM_CAN_MEAS_ASKED | seq)) {
+        g->count.rx_stale++; /* forged, late or duplicated: not the answer to the last request */
+        return -RM_CAN_ERR_STALE_MEASUREMENT;
+    }
+    g->meas_seq[s->channel] = 0; /* answered: a second copy is stale */
     const int r = rm_core_on_measurement(core, now, s->channel, s->remnant);
-    if (s->remnant == RM_SENSOR_LOST) {
-        return -RM_CAN_ERR_SENSOR_LOST; /* the core faulted the channel */
-    }
     if (r == -RM_ERR_STATE) {
-        return -RM_CAN_ERR_UNEXPECTED_MEASUREMENT;
+        g->count.rx_unexpected++;
+        return -RM_CAN_ERR_UNEXPECTED_MEASUREMENT; /* not asked for: never acted on */
     }
-    return r;
+    return r; /* a SENSOR_LOST that faulted the channel is reported with the faults (tx.c) */
 }
 
 static int on_measurements(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint32_t id,
@@ -181,7 +190,7 @@ static int on_measurements(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint
         return -RM_CAN_ERR_BAD_COUNT;
     }
     for (size_t k = 0; k < m.count; k++) {
-        const int code = measurement(g, core, now, &m.slot[k]);
+        const int code = measurement(g, core, now, m.seq, &m.slot[k]);
         if (code != 0) {
             (void)rm_can_q_error(g, code, m.slot[k].channel, id);
             if (first_err == 0) {

@@ -87,6 +87,21 @@ static uint8_t safety_ramps(rm_can_glue_t *g, const rm_core_t *core)
     return n;
 }
 
+/* New faults of the core since the last report: one NodeError (see glue.h). */
+static void report_faults(rm_can_glue_t *g, const rm_core_t *core)
+{
+    const rm_fault_log_t *f = rm_core_faults(core);
+    if (f->count == g->faults_seen || g->q_len >= RM_CAN_TXQ_LEN) {
+        return;
+    }
+    const uint32_t n = f->count - g->faults_seen;
+    const int stopped = f->stops != g->stops_seen;
+    const int code = stopped ? -RM_ERR_MEASUREMENTS_STOPPED : f->last_cause;
+    (void)rm_can_q_error(g, code, n == 1U && !stopped ? f->last_channel : RM_WIRE_CHANNEL_NONE, n);
+    g->faults_seen = f->count;
+    g->stops_seen = f->stops;
+}
+
 /* Take what the core has due (at most the room left in the buffer: back-pressure), once fewer
  * than a frame's segments are left: a tick per frame sent, not one per poll. */
 static void refill(rm_can_glue_t *g, rm_core_t *core, uint32_t now)
@@ -103,6 +118,7 @@ static void refill(rm_can_glue_t *g, rm_core_t *core, uint32_t now)
     if (r > (int)(RM_CAN_SEG_BUF - len)) {
         r = (int)(RM_CAN_SEG_BUF - len);
     }
+
     g->seg_len = (uint16_t)(len + (uint16_t)r);
     g->core_idle = r == 0 ? 1U : 0U;
     if (g->seg_len == 0U && g->shutting_down) {
@@ -273,6 +289,8 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
         d.slot[n].measure = s->measure != 0U ? 1U : 0U;
         d.slot[n].voltage = rm_afrac_from_volt(v, a_max);
         g->v_last[s->channel] = v;
+        /* the answer must carry this frame's Seq (rx.c); a new request replaces an older one */
+        g->meas_seq[s->channel] = s->measure != 0U ? (uint16_t)(RM_CAN_MEAS_ASKED | g->drive_seq) : 0U;
         n++;
     }
     remove_taken(g, pick, np);
@@ -336,6 +354,7 @@ static int status_waiting(rm_can_glue_t *g, const rm_core_t *core, uint32_t now)
 
 static int next_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_frame_t *out)
 {
+    report_faults(g, core);
     if (g->overflow_unreported > 0U && g->q_len < RM_CAN_TXQ_LEN) {
         uint32_t lost = g->overflow_unreported;
         g->overflow_unreported = 0;

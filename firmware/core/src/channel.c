@@ -25,7 +25,8 @@ int rm_ch_begin(rm_core_t *c, uint16_t i)
         return rc;
     }
     ch->seg = 0;
-    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART);
+    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY);
+    ch->fault_cause = 0;
     rm_ch_set_state(c, i, RM_STATE_RESET, RM_STOP_NONE);
     return 0;
 }
@@ -33,8 +34,9 @@ int rm_ch_begin(rm_core_t *c, uint16_t i)
 /* begin, or FAULT if the law refuses (it cannot with validated targets and parameters). */
 static void begin_or_fault(rm_core_t *c, uint16_t i)
 {
-    if (rm_ch_begin(c, i) < 0) {
-        rm_ch_fault(c, i);
+    const int rc = rm_ch_begin(c, i);
+    if (rc < 0) {
+        rm_ch_fault(c, i, rc);
     }
 }
 
@@ -46,7 +48,7 @@ void rm_ch_apply_target(rm_core_t *c, uint16_t i, int32_t target)
     if (!changed) {
         return;
     }
-    if (ch->state == RM_STATE_HOLD && ch->stop_reason != RM_STOP_STOPPED) {
+    if (ch->state == RM_STATE_HOLD && ch->stop_reason != RM_STOP_STOPPED && !c->cfg.hold_needs_start) {
         begin_or_fault(c, i);
     } else if (ch->state == RM_STATE_RESET && ch->seg == 0U && (ch->flags & RM_FL_AMP) == 0U) {
         begin_or_fault(c, i); /* not driven yet: start over with the new target at once */
@@ -74,19 +76,58 @@ int rm_core_set_targets(rm_core_t *core, const rm_target_t *targets, size_t coun
     return 0;
 }
 
-void rm_ch_fault(rm_core_t *c, uint16_t i)
+void rm_ch_fault(rm_core_t *c, uint16_t i, int cause)
 {
     rm_channel_t *ch = &c->ch[i];
-    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART);
+    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY);
     if (ch->v_now != 0) {
         ch->flags |= RM_FL_RAMP0;
     }
+    ch->fault_cause = (int16_t)(cause < INT16_MIN ? INT16_MIN : (cause > 0 ? -cause : cause));
+    c->faults.count++;
+    c->faults.last_cause = ch->fault_cause;
+    c->faults.last_channel = i;
     rm_ch_set_state(c, i, RM_STATE_FAULT, RM_STOP_FAULT);
+}
+
+int rm_ch_stalled(const rm_core_t *c, uint32_t now)
+{
+    return c->state_count[RM_STATE_AWAIT_MEASUREMENT] > 0U && (uint32_t)(now - c->meas_clock) > c->cfg.stall_us;
+}
+
+void rm_ch_timeout(rm_core_t *c, uint16_t i, uint32_t now)
+{
+    if ((uint32_t)(now - c->meas_clock) < c->cfg.timeout_us) {
+        rm_ch_fault(c, i, -RM_ERR_MEASUREMENT_TIMEOUT); /* others answered: this one was lost */
+        return;
+    }
+    /* nothing answered for timeout_us: the plant or sensor is gone; nothing may pulse on */
+    c->faults.stops++;
+    rm_ch_fault(c, i, -RM_ERR_MEASUREMENT_TIMEOUT);
+    for (uint16_t k = 0; k < c->cfg.channels; k++) {
+        if (rm_is_active(c->ch[k].state)) {
+            rm_ch_fault(c, k, -RM_ERR_MEASUREMENTS_STOPPED);
+        }
+    }
+    c->faults.last_cause = -RM_ERR_MEASUREMENTS_STOPPED;
+}
+
+/* A verify's reading of a channel at rest: HOLD goes to the HOLD logic, others are reported. */
+static void verify_reading(rm_core_t *core, uint16_t channel, int32_t y)
+{
+    rm_channel_t *ch = &core->ch[channel];
+    ch->flags &= (uint8_t)~RM_FL_VERIFY;
+    if (ch->state == RM_STATE_HOLD) {
+        rm_ch_hold_reading(core, channel, y); /* src/hold.c */
+        return;
+    }
+    ch->y_meas = y;
+    ch->ls.e = rm_sub_sat(y, ch->target);
+    rm_status_mark(core, channel);
 }
 
 int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, int32_t y)
 {
-    (void)now_us;
     if (core == NULL) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
@@ -94,23 +135,26 @@ int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, i
         return -RM_ERR_BAD_CHANNEL;
     }
     rm_channel_t *ch = &core->ch[channel];
-    if (y == RM_SENSOR_LOST) {
-        rm_ch_fault(core, channel);
-        return 0;
+    const int asked = ch->state == RM_STATE_AWAIT_MEASUREMENT ||
+                      ((ch->flags & RM_FL_VERIFY) != 0U && rm_is_stop_state(ch->state));
+    if (!asked) {
+        return -RM_ERR_STATE; /* unsolicited: never acted on (the port counts it) */
     }
-    if (y < RM_Y_WIRE_MIN || y > RM_Y_WIRE_MAX) {
+    if (y != RM_SENSOR_LOST && (y < RM_Y_WIRE_MIN || y > RM_Y_WIRE_MAX)) {
         return -RM_ERR_INVALID_ARGUMENT;
+    }
+    core->meas_clock = now_us; /* the sensor answers */
+    if (y == RM_SENSOR_LOST) {
+        rm_ch_fault(core, channel, -RM_ERR_SENSOR_LOST);
+        return 0;
     }
     if (ch->state == RM_STATE_AWAIT_MEASUREMENT) {
         ch->y_meas = y;
         rm_ch_set_state(core, channel, RM_STATE_UPDATE, RM_STOP_NONE);
         return 0;
     }
-    if (ch->state == RM_STATE_HOLD) {
-        rm_ch_hold_reading(core, channel, y); /* src/hold.c */
-        return 0;
-    }
-    return -RM_ERR_STATE;
+    verify_reading(core, channel, y);
+    return 0;
 }
 
 void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *out)
@@ -128,6 +172,9 @@ void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *ou
         rm_ch_set_state(c, i, RM_STATE_PULSE, RM_STOP_NONE);
         break;
     default:
+        if (c->state_count[RM_STATE_AWAIT_MEASUREMENT] == 0U) {
+            c->meas_clock = now; /* the first measurement due: a quiet spell before is no loss */
+        }
         rm_sched_emit(c, i, now, 0, 1, out);
         rm_ch_set_state(c, i, RM_STATE_AWAIT_MEASUREMENT, RM_STOP_NONE);
         break;
@@ -146,20 +193,21 @@ void rm_ch_run_update(rm_core_t *c, uint16_t i)
     if (ch->flags & RM_FL_RESTART) {
         ch->ls.e = rm_sub_sat(ch->y_meas, ch->target);
         begin_or_fault(c, i);
-        rm_status_mark(c, i); /* the iteration completed (the law restarts with the new target) */
+        rm_status_mark_iteration(c, i); /* the law restarts with the new target */
         return;
     }
     rm_law_step_t st;
-    if (rm_law_update(&ch->ls, &ch->lp, &ch->model, ch->y_meas, &st) < 0) {
-        rm_ch_fault(c, i);
+    const int rc = rm_law_update(&ch->ls, &ch->lp, &ch->model, ch->y_meas, &st);
+    if (rc < 0) {
+        rm_ch_fault(c, i, rc);
         return;
     }
-    rm_status_mark(c, i);
+    rm_status_mark_iteration(c, i);
     if (st.stop_reason == RM_STOP_NONE) {
         ch->seg = 0;
         rm_ch_set_state(c, i, RM_STATE_RESET, RM_STOP_NONE);
     } else if (st.stop_reason == RM_STOP_FAULT) {
-        rm_ch_fault(c, i);
+        rm_ch_fault(c, i, -RM_ERR_LAW_FAULT);
     } else {
         rm_ch_set_state(c, i, RM_STATE_HOLD, st.stop_reason);
     }

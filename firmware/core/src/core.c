@@ -16,6 +16,8 @@ void rm_core_config_default(rm_core_config_t *cfg)
     cfg->timeout_us = RM_WIRE_PARAM_TIMEOUT_US_DEFAULT;
     cfg->settle_us = RM_WIRE_PARAM_SETTLE_US_DEFAULT;
     cfg->status_each_iteration = RM_WIRE_PARAM_STATUS_EACH_ITERATION_DEFAULT;
+    cfg->stall_us = RM_WIRE_PARAM_STALL_US_DEFAULT;
+    cfg->hold_needs_start = RM_WIRE_PARAM_HOLD_NEEDS_START_DEFAULT;
 }
 
 int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg)
@@ -33,6 +35,7 @@ int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg)
     memset(core, 0, sizeof(*core));
     core->cfg = *cfg;
     core->a_max = cfg->table->a_max;
+    core->n_amp_hw = cfg->n_amp;
     for (uint16_t i = 0; i < cfg->channels; i++) {
         rm_channel_t *ch = &core->ch[i];
         int rc = rm_model_init(&ch->model, cfg->table, RM_GAIN_ONE, 0);
@@ -92,6 +95,10 @@ int rm_core_set_channel_model(rm_core_t *core, uint16_t channel, const rm_table_
     ch->offset = offset;
     return 0;
 }
+
+uint16_t rm_core_command_affected(const rm_core_t *core) { return core != NULL ? core->cmd_affected : 0U; }
+
+const rm_fault_log_t *rm_core_faults(const rm_core_t *core) { return core != NULL ? &core->faults : NULL; }
 
 uint16_t rm_core_slew(const rm_core_t *core) { return core != NULL ? core->cfg.slew : 0U; }
 

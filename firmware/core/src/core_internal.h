@@ -17,6 +17,7 @@
 #define RM_FL_STOP_REQ 0x02U /* STOP: hold after the pulse in progress */
 #define RM_FL_RAMP0 0x04U    /* a ramp to 0 V must be emitted now (abort / fault) */
 #define RM_FL_RESTART 0x08U  /* target changed while active: restart the law at UPDATE */
+#define RM_FL_VERIFY 0x10U   /* a measure-only reading was asked (rm_core_verify), not answered yet */
 
 #define RM_SEG_DONE 4U /* all four segments of an iteration emitted (reset, 0, A, 0) */
 
@@ -126,8 +127,14 @@ void rm_ch_set_state(rm_core_t *c, uint16_t i, uint8_t state, uint8_t stop);
 int rm_ch_begin(rm_core_t *c, uint16_t i);
 /* Apply a validated target (rm_core_set_targets semantics). */
 void rm_ch_apply_target(rm_core_t *c, uint16_t i, int32_t target);
-/* FAULT, with a ramp to 0 V if the channel is not at 0 V. */
-void rm_ch_fault(rm_core_t *c, uint16_t i);
+/* FAULT with `cause` (a negated error code, kept in fault_cause and the fault log), with a ramp
+ * to 0 V if the channel is not at 0 V. */
+void rm_ch_fault(rm_core_t *c, uint16_t i, int cause);
+/* Channel i's measurement did not come within timeout_us: it faults alone if other
+ * measurements arrived meanwhile, else every active channel faults (measurements stopped). */
+void rm_ch_timeout(rm_core_t *c, uint16_t i, uint32_t now);
+/* 1 while no new pulse may start: measurements are due and none was accepted for stall_us. */
+int rm_ch_stalled(const rm_core_t *c, uint32_t now);
 /* The UPDATE state: run the law on the measurement (or stop / restart as requested). */
 void rm_ch_run_update(rm_core_t *c, uint16_t i);
 /* Emit the next segment of the iteration (reset, 0, A, 0 + measure) to *out at now. */

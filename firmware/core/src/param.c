@@ -16,7 +16,11 @@ enum {
     IN_CFG,    /* a field of the node's rm_core_config_t */
     IN_GAIN,   /* the channel's model gain (times the table's) */
     IN_OFFSET, /* the channel's model offset (plus the table's) */
-    IN_A_MAX   /* the node's A_max (its table's, read-only) */
+    IN_A_MAX,  /* the node's A_max (its table's, read-only) */
+    IN_V_NOW,  /* read-only channel state: voltage applied now */
+    IN_TARGET, /* read-only channel state: target */
+    IN_CAUSE,  /* read-only channel state: fault cause */
+    IN_REMNANT /* read-only channel state: last measurement */
 };
 
 typedef struct param_desc {
@@ -47,6 +51,12 @@ typedef struct param_desc {
 #define STORE_SETTLE_US(F, S) F(IN_CFG, rm_core_config_t, settle_us)
 #define STORE_A_MAX(F, S) S(IN_A_MAX)
 #define STORE_STATUS_EACH_ITERATION(F, S) F(IN_CFG, rm_core_config_t, status_each_iteration)
+#define STORE_V_NOW(F, S) S(IN_V_NOW)
+#define STORE_TARGET(F, S) S(IN_TARGET)
+#define STORE_FAULT_CAUSE(F, S) S(IN_CAUSE)
+#define STORE_REMNANT(F, S) S(IN_REMNANT)
+#define STORE_HOLD_NEEDS_START(F, S) F(IN_CFG, rm_core_config_t, hold_needs_start)
+#define STORE_STALL_US(F, S) F(IN_CFG, rm_core_config_t, stall_us)
 
 #define FIELD_SIZE(type, f) sizeof(((type *)0)->f)
 #define FIELD_INIT(w, type, f) .where = (w), .offset = offsetof(type, f), .width = FIELD_SIZE(type, f)
@@ -119,6 +129,9 @@ int rm_param_check_config(const rm_core_config_t *cfg)
             }
         }
     }
+    if (cfg->slew > RM_SLEW_LIMIT || cfg->n_amp > RM_N_AMP_LIMIT) {
+        return -RM_ERR_HARD_LIMIT;
+    }
     return cfg->n_amp <= cfg->channels ? 0 : -RM_ERR_BAD_PARAM; /* max_is = "channels" */
 }
 
@@ -161,8 +174,12 @@ static int set_node(rm_core_t *c, const param_desc_t *d, int32_t v)
     }
     rm_core_config_t cfg = c->cfg;
     store(&cfg, d, v);
-    if (rm_param_check_config(&cfg) < 0) {
-        return -RM_ERR_BAD_PARAM;
+    const int rc = rm_param_check_config(&cfg);
+    if (rc < 0) {
+        return rc;
+    }
+    if (cfg.n_amp > c->n_amp_hw) {
+        return -RM_ERR_HARD_LIMIT; /* more amplifiers than the node has */
     }
     c->cfg = cfg;
     return 0;
@@ -223,6 +240,10 @@ int rm_core_get_param(const rm_core_t *core, uint8_t param_id, uint16_t channel,
     case IN_CFG: *value = load(&core->cfg, d); break;
     case IN_GAIN: *value = ch->gain; break;
     case IN_OFFSET: *value = ch->offset; break;
+    case IN_V_NOW: *value = ch->v_now; break;
+    case IN_TARGET: *value = ch->target; break;
+    case IN_CAUSE: *value = ch->fault_cause; break;
+    case IN_REMNANT: *value = ch->y_meas; break;
     default: *value = core->a_max; break; /* IN_A_MAX */
     }
     return 0;

@@ -53,7 +53,7 @@ static int visit(rm_core_t *core, uint16_t i, uint32_t now_us, rm_segment_t *out
     }
     if (ch->state == RM_STATE_AWAIT_MEASUREMENT && (ch->flags & RM_FL_AMP) == 0U &&
         (uint32_t)(now_us - ch->t_due) > core->cfg.timeout_us && rm_time_reached(now_us, ch->t_due)) {
-        rm_ch_fault(core, i);
+        rm_ch_timeout(core, i, now_us);
     }
     return stalled;
 }
@@ -68,6 +68,28 @@ static uint16_t next_visit(const rm_core_t *core, int amp, int await, uint16_t f
     return rm_ix_next(core, sets, from, end);
 }
 
+/* Step 1: urgent ramps to 0 V (abort, fault) and verify readings, regardless of the amp budget. */
+static void urgent_ramps(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap, size_t *np)
+{
+    const uint16_t nch = core->cfg.channels;
+    size_t n = *np;
+    if (core->ix_count[RM_IX_RAMP0] > 0U) {
+        for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_RAMP0), 0, nch); i < nch && n < cap;
+             i = rm_ix_next(core, RM_IX_SET(RM_IX_RAMP0), (uint16_t)(i + 1U), nch)) {
+            rm_channel_t *ch = &core->ch[i];
+            ch->flags &= (uint8_t)~RM_FL_RAMP0;
+            /* a verify's reading at rest (rm_core_verify) rides on a ramp to 0 V from 0 V */
+            const uint8_t measure = (ch->flags & RM_FL_VERIFY) != 0U && ch->v_now == 0 ? 1U : 0U;
+            rm_sched_emit(core, i, now_us, 0, measure, &out[n++]);
+            if (!rm_is_active(ch->state)) {
+                ch->seg = RM_SEG_DONE; /* a channel restarted since (START after ABORT) keeps seg 0 */
+            }
+            rm_ix_sync(core, i);
+        }
+    }
+    *np = n;
+}
+
 int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap)
 {
     if (core == NULL || (out == NULL && cap > 0U)) {
@@ -76,18 +98,8 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
     const uint16_t nch = core->cfg.channels;
     size_t n = 0;
     /* 1. urgent ramps to 0 V (abort, fault): before everything, regardless of the amp budget */
-    if (core->ix_count[RM_IX_RAMP0] > 0U) {
-        for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_RAMP0), 0, nch); i < nch && n < cap;
-             i = rm_ix_next(core, RM_IX_SET(RM_IX_RAMP0), (uint16_t)(i + 1U), nch)) {
-            rm_channel_t *ch = &core->ch[i];
-            ch->flags &= (uint8_t)~RM_FL_RAMP0;
-            rm_sched_emit(core, i, now_us, 0, 0, &out[n++]);
-            if (!rm_is_active(ch->state)) {
-                ch->seg = RM_SEG_DONE; /* a channel restarted since (START after ABORT) keeps seg 0 */
-            }
-            rm_ix_sync(core, i);
-        }
-    }
+    urgent_ramps(core, now_us, out, cap, &n);
+    const uint32_t faults_before = core->faults.count;
     /* 2. round robin from rr_seg over the channels with something to do: law updates, due
      * segments, timeouts (only once the earliest possible one is reached) */
     const int await = core->ix_count[RM_IX_AWAIT] > 0U &&
@@ -127,8 +139,12 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
         }
     }
     core->rr_seg = (uint16_t)(stalled ? resume : (core->rr_seg + 1U) % nch);
-    /* 3. grant free amplifiers round robin to channels waiting in RESET */
-    if (core->ix_count[RM_IX_WAIT] > 0U) {
+    if (core->faults.count != faults_before) {
+        urgent_ramps(core, now_us, out, cap, &n); /* channels faulted mid-drive in step 2 */
+    }
+    /* 3. grant free amplifiers round robin to channels waiting in RESET, unless the measurements
+     * stall (no new pulse while the plant may be gone) */
+    if (core->ix_count[RM_IX_WAIT] > 0U && !rm_ch_stalled(core, now_us)) {
         const uint16_t base = core->rr_amp;
         for (int pass = 0; pass < 2; pass++) {
             const uint16_t from = pass == 0 ? base : 0U;

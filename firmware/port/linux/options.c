@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "remnant/core.h"
+#include "remnant_wire.h"
 #include "tablefile.h"
 
 #define DEFAULT_BUS "vcan0"
@@ -33,6 +34,7 @@ void rm_options_usage(FILE *f)
             "  -T, --table PATH      Everett table blob written by `remnant table build -o PATH`\n"
             "                        (default: built-in uniform Preisach table, A_max %d V)\n"
             "  -v, --verbose         print frame counters at exit\n"
+            "  -V, --version         print the firmware and protocol versions and exit\n"
             "  -h, --help            show this help and exit\n"
             "\n"
             "Stops on SIGTERM/SIGINT after ramping every channel to 0 V. Exit status: 0 on a\n"
@@ -67,6 +69,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
         {"table", required_argument, NULL, 'T'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
+        {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0},
     };
     uint32_t v = 0;
@@ -81,7 +84,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
     optind = 1;
     opterr = 0;
     for (;;) {
-        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:vh", longopts, NULL);
+        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:vhV", longopts, NULL);
         if (c == -1) {
             break;
         }
@@ -132,6 +135,10 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
             break;
         case 'h':
             rm_options_usage(out);
+            return RM_OPTS_EXIT_OK;
+        case 'V':
+            fprintf(out, "remnant-node %s (protocol %d, up to %u channels)\n", RM_FIRMWARE_VERSION,
+                    (int)RM_WIRE_PROTOCOL_VERSION, (unsigned)RM_MAX_CHANNELS);
             return RM_OPTS_EXIT_OK;
         case ':':
             fprintf(err, "remnant-node: option '%s' needs a value (see --help)\n",

@@ -533,7 +533,7 @@ static void test_get_param_rejects_unknown_param_and_channel(void **state)
 static void test_reserved_and_unknown_opcodes_rejected(void **state)
 {
     fixture_t *x = *state;
-    const uint8_t bad[] = {0, RM_WIRE_OPCODE_GET_PARAM + 1, 63, RM_WIRE_OPCODE_ACK_SET_TARGETS, 255};
+    const uint8_t bad[] = {0, RM_WIRE_OPCODE_VERIFY + 1, 63, RM_WIRE_OPCODE_ACK_SET_TARGETS, 255};
     drain(x);
     for (uint8_t i = 0; i < sizeof bad; i++) {
         assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = bad[i], .seq = i}),
@@ -738,23 +738,123 @@ static void test_measurements_bad_length(void **state)
 static void test_measurement_slots_answered_one_by_one(void **state)
 {
     fixture_t *x = *state;
-    /* idle channel 1 (unexpected), channel 9 (no such channel), channel 2 sensor lost (fault) */
+    /* idle channel 1 and channel 2's sensor lost, neither asked for (stale); channel 9 missing */
     const rm_wire_measurements_t m = {.count = 3,
                                       .slot = {{.channel = 1, .remnant = 100},
                                                {.channel = 9, .remnant = 200},
                                                {.channel = 2, .remnant = RM_WIRE_REMNANT_SENSOR_LOST}}};
     drain(x);
-    assert_int_equal(measurements(x, &m), -RM_CAN_ERR_UNEXPECTED_MEASUREMENT);
+    assert_int_equal(measurements(x, &m), -RM_CAN_ERR_STALE_MEASUREMENT);
     drain(x);
     assert_int_equal(count_of(x, RM_WIRE_NODE_ERROR_BASE), 3);
-    assert_int_equal(error_at(x, 0).code, RM_WIRE_ERROR_UNEXPECTED_MEASUREMENT);
+    assert_int_equal(error_at(x, 0).code, RM_WIRE_ERROR_STALE_MEASUREMENT);
     assert_int_equal(error_at(x, 0).channel, 1);
     assert_int_equal(error_at(x, 1).code, RM_WIRE_ERROR_BAD_CHANNEL);
     assert_int_equal(error_at(x, 1).channel, 9);
-    assert_int_equal(error_at(x, 2).code, RM_WIRE_ERROR_SENSOR_LOST);
+    assert_int_equal(error_at(x, 2).code, RM_WIRE_ERROR_STALE_MEASUREMENT);
     assert_int_equal(error_at(x, 2).channel, 2);
     assert_int_equal(error_at(x, 2).detail, RM_WIRE_MEASUREMENTS_BASE + NODE);
-    assert_int_equal(channel(x, 2).state, RM_STATE_FAULT);
+    assert_int_equal(channel(x, 2).state, RM_STATE_IDLE); /* never acted on */
+    assert_int_equal(counters(x).rx_stale, 2);
+}
+
+/* Runs the node without a plant until channel c's measured segment was sent; returns the Seq of
+ * the drive frame that carried it. */
+static uint8_t until_measure_asked(fixture_t *x, uint16_t c)
+{
+    for (unsigned t = 0; t < 200000U; t++) {
+        x->now += 100U;
+        drain(x);
+        for (size_t i = 0; i < x->nf; i++) {
+            if (rm_can_base(x->f[i].id) != RM_WIRE_DRIVE_SEGMENTS_BASE) continue;
+            const rm_wire_drive_segments_t d = drive_of(&x->f[i]);
+            for (uint8_t k = 0; k < d.count; k++)
+                if (d.slot[k].channel == c && d.slot[k].measure) return d.seq;
+        }
+    }
+    fail_msg("no measured segment for channel %u", c);
+    return 0;
+}
+
+/* 3000 forged measurements (every other Seq, duplicates of the right one) never make a channel
+ * iterate; only the answer with the Seq of the frame that asked is acted on */
+static void test_forged_measurements_never_iterate(void **state)
+{
+    fixture_t *x = *state;
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_SET_TARGET_ALL, .seq = 1,
+                                                         .channel_count = 1, .value = RM_Y_MICRO(100000)}), 0);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 2, .channel_count = 1}), 0);
+    const uint8_t seq = until_measure_asked(x, 0);
+    assert_int_equal(channel(x, 0).state, RM_STATE_AWAIT_MEASUREMENT);
+    const uint8_t iteration = channel(x, 0).iteration;
+    for (unsigned k = 0; k < 3000U; k++) {
+        const uint8_t wrong = (uint8_t)(seq + 1U + k % 255U);
+        const rm_wire_measurements_t m = {.count = 1, .seq = wrong, .slot = {{.channel = 0, .remnant = RM_Y_MICRO(-300000)}}};
+        assert_int_equal(measurements(x, &m), -RM_CAN_ERR_STALE_MEASUREMENT);
+        drain(x);
+    }
+    assert_int_equal(channel(x, 0).state, RM_STATE_AWAIT_MEASUREMENT);
+    assert_int_equal(channel(x, 0).iteration, iteration);
+    assert_int_equal(counters(x).rx_stale, 3000);
+    const rm_wire_measurements_t ok = {.count = 1, .seq = seq, .slot = {{.channel = 0, .remnant = RM_Y_MICRO(50000)}}};
+    assert_int_equal(measurements(x, &ok), 0);
+    assert_int_equal(channel(x, 0).state, RM_STATE_UPDATE);
+    assert_int_equal(measurements(x, &ok), -RM_CAN_ERR_STALE_MEASUREMENT); /* a duplicate */
+    assert_int_equal(counters(x).rx_stale, 3001);
+}
+
+/* a fault is reported with its cause; START with a faulted channel is refused with the count;
+ * CLEAR_FAULT then START starts them all, the ack counts what started */
+static void test_fault_cause_start_refused_clear(void **state)
+{
+    fixture_t *x = *state;
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 2, .channel_first = 3,
+                                                         .channel_count = 1}), 0);
+    const uint8_t seq = until_measure_asked(x, 3);
+    const rm_wire_measurements_t lost = {.count = 1, .seq = seq, .slot = {{.channel = 3, .remnant = RM_WIRE_REMNANT_SENSOR_LOST}}};
+    assert_int_equal(measurements(x, &lost), 0);
+    drain(x);
+    assert_int_equal(count_of(x, RM_WIRE_NODE_ERROR_BASE), 1);
+    assert_int_equal(error_at(x, 0).code, RM_WIRE_ERROR_SENSOR_LOST);
+    assert_int_equal(error_at(x, 0).channel, 3);
+    assert_int_equal(error_at(x, 0).detail, 1);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_GET_PARAM, .seq = 5, .channel_first = 3,
+                                                         .param_id = RM_WIRE_PARAM_ID_FAULT_CAUSE}), 0);
+    expect_single_ack(x, 5, RM_OP_GET_PARAM, 0, RM_WIRE_ERROR_SENSOR_LOST);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 6}), -RM_ERR_CHANNELS_FAULTED);
+    expect_single_ack(x, 6, RM_OP_START, RM_WIRE_ERROR_CHANNELS_FAULTED, 1);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_CLEAR_FAULT, .seq = 7}), 0);
+    expect_single_ack(x, 7, RM_OP_CLEAR_FAULT, 0, CHANNELS);
+    assert_int_equal(channel(x, 3).state, RM_STATE_IDLE);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 8, .channel_first = 3, .channel_count = 1}), 0);
+    expect_single_ack(x, 8, RM_OP_START, 0, 1);
+    /* started: a START of the same channel starts none and says so */
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 9, .channel_first = 3, .channel_count = 1}), 0);
+    expect_single_ack(x, 9, RM_OP_START, 0, 0);
+}
+
+/* the plant stops answering: no new pulse, every active channel faults, one NodeError names it */
+static void test_measurements_stop_reported(void **state)
+{
+    fixture_t *x = *state;
+    start_all(x, RM_Y_MICRO(100000));
+    size_t errors = 0;
+    int stopped = 0;
+    for (unsigned t = 0; t < 30000U; t++) { /* 3 s, no plant */
+        x->now += 100U;
+        drain(x);
+        for (size_t k = 0; k < count_of(x, RM_WIRE_NODE_ERROR_BASE); k++) {
+            errors++;
+            stopped |= error_at(x, k).code == RM_WIRE_ERROR_MEASUREMENTS_STOPPED;
+        }
+    }
+    assert_true(stopped);
+    assert_true(errors <= 2U); /* one report, not one per channel */
+    rm_node_summary_t sum;
+    rm_core_summary(&x->core, &sum);
+    assert_int_equal(sum.faulted, CHANNELS);
+    assert_int_equal(sum.active, 0);
+    for (uint16_t c = 0; c < CHANNELS; c++) assert_int_equal(x->glue.v_last[c], 0); /* ramped to 0 V */
 }
 
 /* ---------------------------------------------------------------- drive, status, iterations */
@@ -974,7 +1074,7 @@ static void test_drive_frames_full_measures_grouped(void **state)
     size_t drive = 0, with_meas = 0, segs = 0, meas = 0, status_frames = 0, statuses = 0;
     uint8_t phase[BIG] = {0};
     uint8_t last_state[BIG] = {0};
-    start_node(x, BIG, BIG, 65535, 400);
+    start_node(x, BIG, BIG, RM_SLEW_LIMIT, 400);
     assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_SET_PARAM, .seq = 1,
                                                          .param_id = RM_WIRE_PARAM_ID_MAX_ITER,
                                                          .value = 3}), 0);
@@ -1198,6 +1298,9 @@ int main(void)
         T(test_one_slew_per_frame),
         T(test_segment_for_missing_channel_never_sent),
         T(test_drive_frames_full_measures_grouped),
+        T(test_forged_measurements_never_iterate),
+        T(test_fault_cause_start_refused_clear),
+        T(test_measurements_stop_reported),
         T(test_tx_overflow_counted_and_reported),
         T(test_port_drops_counted_in_heartbeat),
         T(test_rx_ready_back_pressure),

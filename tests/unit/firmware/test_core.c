@@ -67,6 +67,8 @@ static int tick(uint32_t now, rm_segment_t *segs, size_t cap)
     return n;
 }
 
+static uint32_t drive_until_state(uint16_t ch, uint8_t st, uint32_t now, int deliver);
+
 static void test_init_validation(void **st)
 {
     (void)st;
@@ -149,11 +151,35 @@ static void test_transitions_single(void **st)
     /* amplifier released after the return to 0 V */
     tick(t3 + 100000, s, 8);
     assert_int_equal(core.amps_in_use, 0);
-    /* HOLD: a measurement inside the band keeps holding; outside re-engages */
-    assert_int_equal(rm_core_on_measurement(&core, 0, 0, y + ts_qy(1.5e-3)), 0);
+    /* HOLD: an unsolicited measurement is refused and changes nothing, even far off */
+    memcpy(&snap, &core, sizeof(core));
+    assert_int_equal(rm_core_on_measurement(&core, 0, 0, y + ts_qy(0.5)), -RM_ERR_STATE);
+    assert_memory_equal(&snap, &core, sizeof(core));
+    /* a verify asks one reading: a 0 V segment with measure = 1 (no motion) */
+    assert_int_equal(rm_core_verify(&core, 0, 0), 2); /* both channels at rest at 0 V */
+    assert_int_equal(tick(t3 + 100001, s, 8), 2);
+    for (int k = 0; k < 2; k++) {
+        assert_int_equal(s[k].voltage, 0);
+        assert_int_equal(s[k].measure, 1);
+    }
+    /* its reading inside the band keeps holding */
+    assert_int_equal(rm_core_on_measurement(&core, t3 + 100002, 0, y + ts_qy(0.5e-3)), 0);
     assert_int_equal(state(0), RM_STATE_HOLD);
-    assert_int_equal(rm_core_on_measurement(&core, 0, 0, y + ts_qy(3e-3)), 0);
+    /* answered: a second reading is unsolicited again */
+    assert_int_equal(rm_core_on_measurement(&core, t3 + 100003, 0, y + ts_qy(3e-3)), -RM_ERR_STATE);
+    assert_int_equal(state(0), RM_STATE_HOLD);
+    /* an IDLE channel's verify reading is reported, not acted on */
+    assert_int_equal(rm_core_on_measurement(&core, t3 + 100004, 1, ts_qy(0.2)), 0);
+    assert_int_equal(state(1), RM_STATE_IDLE);
+    int32_t r1 = 0;
+    assert_int_equal(rm_core_get_param(&core, RM_PARAM_REMNANT, 1, &r1), 0);
+    assert_int_equal(r1, ts_qy(0.2));
+    /* outside the band: re-engages */
+    assert_int_equal(rm_core_verify(&core, 0, 1), 1);
+    assert_int_equal(tick(t3 + 100005, s, 8), 1);
+    assert_int_equal(rm_core_on_measurement(&core, t3 + 100006, 0, y + ts_qy(3e-3)), 0);
     assert_int_equal(state(0), RM_STATE_RESET);
+    const uint8_t k0 = core.ch[0].ls.k;
     /* a second iteration (not converged): UPDATE -> RESET */
     uint32_t now = 200000;
     int got_measure = 0;
@@ -165,11 +191,97 @@ static void test_transitions_single(void **st)
     assert_int_equal(rm_core_on_measurement(&core, now, 0, y + ts_qy(0.05)), 0); /* far off */
     tick(now, s, 8);
     assert_int_equal(state(0), RM_STATE_RESET);
-    assert_int_equal(core.ch[0].ls.k, 2);
-    /* set target on HOLD re-engages; IDLE just stores */
+    assert_int_equal(core.ch[0].ls.k, k0 + 1);
+    /* IDLE: a target is just stored */
     assert_int_equal(cmd(RM_OP_SET_TARGET_ALL, 1, 1, 0, 0, ts_qy(0.2)), 0);
     assert_int_equal(state(1), RM_STATE_IDLE);
-    assert_int_equal(core.ch[1].target, ts_qy(0.2));
+    int32_t tg = 0;
+    assert_int_equal(rm_core_get_param(&core, RM_PARAM_TARGET, 1, &tg), 0);
+    assert_int_equal(tg, ts_qy(0.2));
+}
+
+/* hold_needs_start (default 1): a target written to a HOLD channel waits for START; 0 moves it */
+static void test_target_on_hold_waits_for_start(void **st)
+{
+    (void)st;
+    init_core(1, 1);
+    int32_t v = -1;
+    assert_int_equal(rm_core_get_param(&core, RM_PARAM_HOLD_NEEDS_START, 0, &v), 0);
+    assert_int_equal(v, 1);
+    cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    cmd(RM_OP_START, 0, 0, 0, 0, 0);
+    uint32_t now = drive_until_state(0, RM_STATE_HOLD, 0, 1);
+    assert_int_equal(cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.3)), 0);
+    rm_segment_t s[4];
+    assert_int_equal(tick(now + 100000, s, 4), 0); /* nothing moves */
+    assert_int_equal(state(0), RM_STATE_HOLD);
+    assert_int_equal(cmd(RM_OP_START, 0, 0, 0, 0, 0), 0);
+    assert_int_equal(rm_core_command_affected(&core), 1);
+    assert_int_equal(state(0), RM_STATE_RESET);
+    now = drive_until_state(0, RM_STATE_HOLD, now + 100000, 1);
+    /* the old behaviour on request */
+    assert_int_equal(cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_HOLD_NEEDS_START, 0), 0);
+    assert_int_equal(cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.15)), 0);
+    assert_int_equal(state(0), RM_STATE_RESET);
+    /* START of channels already iterating starts none: the ack says 0, not the range */
+    assert_int_equal(cmd(RM_OP_START, 0, 0, 0, 0, 0), 0);
+    assert_int_equal(rm_core_command_affected(&core), 0);
+    (void)now;
+}
+
+/* measurements stop (plant gone): no new pulse after stall_us, every active channel faults with
+ * the cause after timeout_us, nothing faults while the others still answer */
+static void test_measurements_stop(void **st)
+{
+    (void)st;
+    init_core(6, 2);
+    cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_STALL_US, 2000);
+    cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_TOL, ts_qy(1e-6)); /* keeps iterating */
+    cmd(RM_OP_START, 0, 0, 0, 0, 0);
+    rm_segment_t s[16];
+    uint32_t now = 0;
+    int resets_after_stall = 0;
+    uint32_t first_await = 0;
+    for (; now < 40000; now += 100) {
+        const int n = tick(now, s, 16);
+        for (int j = 0; j < n; j++) {
+            if (s[j].measure && first_await == 0U) first_await = now;
+            if (first_await != 0U && now > first_await + 2100U && s[j].voltage == -tab.a_max) resets_after_stall++;
+        }
+    }
+    assert_true(first_await > 0U);
+    assert_int_equal(resets_after_stall, 0); /* no new pulse once stalled */
+    rm_node_summary_t sum;
+    rm_core_summary(&core, &sum);
+    assert_int_equal(sum.active, 0);
+    assert_int_equal(sum.faulted, 6);
+    assert_true(rm_core_faults(&core)->stops >= 1U);
+    int32_t cause = 0, v = 0;
+    int stopped = 0, timed_out = 0;
+    for (uint16_t i = 0; i < 6; i++) {
+        rm_core_get_param(&core, RM_PARAM_FAULT_CAUSE, i, &cause);
+        stopped += cause == -RM_ERR_MEASUREMENTS_STOPPED;
+        timed_out += cause == -RM_ERR_MEASUREMENT_TIMEOUT;
+        rm_core_get_param(&core, RM_PARAM_V_NOW, i, &v);
+        assert_int_equal(v, 0); /* ramped to 0 V */
+    }
+    assert_int_equal(timed_out, 1);
+    assert_int_equal(stopped, 5);
+    /* clear + start resumes; with measurements answered nothing faults */
+    assert_int_equal(cmd(RM_OP_START, 0, 0, 0, 0, 0), -RM_ERR_CHANNELS_FAULTED);
+    assert_int_equal(cmd(RM_OP_CLEAR_FAULT, 0, 0, 0, 0, 0), 0);
+    assert_int_equal(rm_core_get_param(&core, RM_PARAM_FAULT_CAUSE, 0, &cause), 0);
+    assert_int_equal(cause, 0);
+    assert_int_equal(cmd(RM_OP_START, 0, 0, 0, 0, 0), 0);
+    assert_int_equal(rm_core_command_affected(&core), 6);
+    const uint32_t faults = rm_core_faults(&core)->count;
+    for (uint32_t end = now + 60000; now < end; now += 100) {
+        const int n = tick(now, s, 16);
+        for (int j = 0; j < n; j++)
+            if (s[j].measure) rm_core_on_measurement(&core, now, s[j].channel, ts_qy(0.05));
+    }
+    assert_int_equal(rm_core_faults(&core)->count, faults);
 }
 
 static uint32_t drive_until_state(uint16_t ch, uint8_t st, uint32_t now, int deliver)
@@ -220,6 +332,7 @@ static void test_abort_and_sensor_lost(void **st)
     (void)st;
     init_core(3, 3);
     cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_TIMEOUT_US, 1000000); /* no timeout in this test */
     cmd(RM_OP_START, 0, 0, 0, 0, 0);
     rm_segment_t s[16];
     assert_int_equal(tick(0, s, 16), 3); /* three resets to -A_max, one amplifier each */
@@ -232,30 +345,35 @@ static void test_abort_and_sensor_lost(void **st)
     assert_int_equal(n, 1);
     assert_int_equal(s[0].channel, 0);
     assert_int_equal(s[0].voltage, 0);
-    /* sensor lost on channel 1 while driving: FAULT and ramp to 0 */
-    assert_int_equal(rm_core_on_measurement(&core, 200, 1, RM_SENSOR_LOST), 0);
+    /* sensor lost on channel 1 while driving, not asked for: refused, nothing changes */
+    assert_int_equal(rm_core_on_measurement(&core, 200, 1, RM_SENSOR_LOST), -RM_ERR_STATE);
+    assert_int_equal(state(1), RM_STATE_RESET);
+    /* asked for (its measured segment sent): FAULT, cause SENSOR_LOST */
+    const uint32_t t1 = drive_until_state(1, RM_STATE_AWAIT_MEASUREMENT, 200, 0);
+    assert_int_equal(rm_core_on_measurement(&core, t1, 1, RM_SENSOR_LOST), 0);
     assert_int_equal(state(1), RM_STATE_FAULT);
-    n = tick(200, s, 16);
-    assert_int_equal(n, 1);
-    assert_int_equal(s[0].channel, 1);
-    assert_int_equal(s[0].voltage, 0);
+    int32_t cause = 0;
+    assert_int_equal(rm_core_get_param(&core, RM_PARAM_FAULT_CAUSE, 1, &cause), 0);
+    assert_int_equal(cause, -RM_ERR_SENSOR_LOST);
+    assert_int_equal(rm_core_faults(&core)->count, 1);
+    assert_int_equal(rm_core_faults(&core)->last_channel, 1);
+    /* START with a FAULT channel in the range: refused, nothing starts, the count says why */
+    memcpy(&snap, &core, sizeof(core));
+    assert_int_equal(cmd(RM_OP_START, 0, 2, 0, 0, 0), -RM_ERR_CHANNELS_FAULTED);
+    assert_int_equal(rm_core_command_affected(&core), 1);
+    assert_int_equal(state(0), RM_STATE_IDLE);
     /* both release their amplifiers once at 0 V; channel 2 carries on */
-    tick(20000, s, 16);
+    tick(t1 + 20000, s, 16);
     assert_int_equal(core.ch[0].flags & 1, 0);
     assert_int_equal(core.ch[1].flags & 1, 0);
     assert_int_equal(core.ch[0].v_now, 0);
     assert_int_equal(core.ch[1].v_now, 0);
-    assert_true(state(2) == RM_STATE_RESET || state(2) == RM_STATE_PULSE);
-    /* abort everything while channel 2 pulses */
-    drive_until_state(2, RM_STATE_PULSE, 20000, 0);
-    const int32_t v2 = core.ch[2].v_now;
+    assert_true(state(2) >= RM_STATE_RESET && state(2) <= RM_STATE_AWAIT_MEASUREMENT); /* carries on */
+    /* abort everything: channel 2 ends at 0 V, IDLE */
     assert_int_equal(cmd(RM_OP_ABORT, 0, 0, 0, 0, 0), 0);
-    n = tick(60000, s, 16);
-    if (v2 != 0) {
-        assert_int_equal(n, 1);
-        assert_int_equal(s[0].voltage, 0);
-    }
+    tick(t1 + 20100, s, 16);
     assert_int_equal(state(2), RM_STATE_IDLE);
+    assert_int_equal(core.ch[2].v_now, 0);
     assert_int_equal(state(1), RM_STATE_FAULT); /* abort does not clear a fault */
 }
 
@@ -298,7 +416,7 @@ static void test_bad_commands(void **st)
     const rm_command_t bad[] = {
         {0, 0, 0, 0, 0, 0, 0},                                     /* opcode 0 */
         {RM_OP_GET_PARAM, 0, 0, 0, 0, RM_PARAM_TOL, 0},            /* GET_PARAM: rm_core_get_param */
-        {10, 0, 0, 0, 0, 0, 0},                                    /* opcode 10 */
+        {11, 0, 0, 0, 0, 0, 0},                                    /* opcode 11 */
         {RM_OP_START, 0, 8, 1, 0, 0, 0},                           /* channel 8 of 8 */
         {RM_OP_START, 0, 5, 4, 0, 0, 0},                           /* 5..8 */
         {RM_OP_SELECT_LAW, 0, 0, 0, 4, 0, 0},                      /* law 4 */
@@ -312,6 +430,11 @@ static void test_bad_commands(void **st)
         {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_SLEW, 0},
         {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_SLEW, 70000},
         {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_N_AMP, 9},
+        {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_SLEW, RM_SLEW_LIMIT + 1},  /* hard limit */
+        {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_N_AMP, 3},                 /* more than the node has */
+        {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_V_NOW, 0},                 /* read-only */
+        {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_FAULT_CAUSE, 0},           /* read-only */
+        {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_HOLD_NEEDS_START, 2},
         {RM_OP_SET_PARAM, 0, 0, 0, 0, RM_PARAM_TIMEOUT_US, 0},
         {RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, 0, RM_SENSOR_LOST},
         {RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, 0, RM_Y_WIRE_MAX + 1},
@@ -320,6 +443,7 @@ static void test_bad_commands(void **st)
     const int err[] = {RM_ERR_BAD_OPCODE, RM_ERR_BAD_OPCODE, RM_ERR_BAD_OPCODE, RM_ERR_BAD_CHANNEL, RM_ERR_BAD_CHANNEL, RM_ERR_BAD_LAW,
                        RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,
                        RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,  RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,   RM_ERR_BAD_PARAM,
+                       RM_ERR_HARD_LIMIT, RM_ERR_HARD_LIMIT, RM_ERR_BAD_PARAM, RM_ERR_BAD_PARAM, RM_ERR_BAD_PARAM,
                        RM_ERR_BAD_PARAM,  RM_ERR_INVALID_ARGUMENT, RM_ERR_INVALID_ARGUMENT, RM_ERR_BAD_CHANNEL};
     for (size_t k = 0; k < sizeof(bad) / sizeof(bad[0]); k++) expect_rejected(&bad[k], err[k]);
     assert_int_equal(rm_core_command(&core, NULL), -RM_ERR_INVALID_ARGUMENT);
@@ -334,15 +458,15 @@ static void test_bad_commands(void **st)
     assert_memory_equal(&snap, &core, sizeof(core));
     /* other refused inputs */
     assert_int_equal(rm_core_on_measurement(&core, 0, 8, 0), -RM_ERR_BAD_CHANNEL);
-    assert_int_equal(rm_core_on_measurement(&core, 0, 0, RM_Y_WIRE_MAX + 1), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_core_on_measurement(&core, 0, 0, RM_Y_WIRE_MAX + 1), -RM_ERR_STATE); /* not asked */
     assert_memory_equal(&snap, &core, sizeof(core));
     rm_channel_status_t cs;
     assert_int_equal(rm_core_channel_status(&core, 8, &cs), -RM_ERR_BAD_CHANNEL);
     assert_int_equal(rm_core_set_channel_model(&core, 0, &tab, RM_GAIN_ONE, 0), -RM_ERR_STATE); /* active */
     assert_memory_equal(&snap, &core, sizeof(core));
     /* valid ones do change things */
-    assert_int_equal(cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_N_AMP, 3), 0);
-    assert_int_equal(core.cfg.n_amp, 3);
+    assert_int_equal(cmd(RM_OP_SET_PARAM, 0, 0, 0, RM_PARAM_N_AMP, 1), 0);
+    assert_int_equal(core.cfg.n_amp, 1);
     assert_int_equal(cmd(RM_OP_SELECT_LAW, 2, 2, RM_LAW_NEWTON, 0, 0), 0);
     assert_int_equal(core.ch[2].law, RM_LAW_NEWTON);
     assert_int_equal(core.ch[4].law, RM_LAW_SAFE_SECANT);
@@ -667,6 +791,7 @@ int main(void)
         cmocka_unit_test(test_scheduler_fair),    cmocka_unit_test(test_status_dirty),
         cmocka_unit_test(test_status_policy), cmocka_unit_test(test_start_after_abort),
         cmocka_unit_test(test_node_on_plants),    cmocka_unit_test(test_indexes_match_recount),
+        cmocka_unit_test(test_target_on_hold_waits_for_start), cmocka_unit_test(test_measurements_stop),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -45,6 +45,7 @@ static void init_core(void)
     rm_core_config_default(&cfg);
     cfg.table = &tab;
     cfg.channels = CHANNELS;
+    cfg.n_amp = CHANNELS;
     assert_int_equal(rm_core_init(&core, &cfg), 0);
 }
 
@@ -73,8 +74,15 @@ static void expect_refused(uint16_t first, uint16_t count, uint8_t id, int32_t v
 static int32_t node_max(const row_t *r)
 {
     if (r->id == RM_PARAM_A0 || r->id == RM_PARAM_A1) return core.a_max;
-    if (r->id == RM_PARAM_N_AMP) return CHANNELS;
+    if (r->id == RM_PARAM_N_AMP) return CHANNELS; /* the amplifiers the node was initialized with */
+    if (r->id == RM_PARAM_SLEW) return (int32_t)RM_SLEW_LIMIT; /* the build's hard limit */
     return r->max;
+}
+
+/* The error beyond the node's maximum: a hard limit (limits.h) or the schema's / node's range. */
+static int beyond_max_err(const row_t *r)
+{
+    return r->id == RM_PARAM_SLEW ? RM_ERR_HARD_LIMIT : RM_ERR_BAD_PARAM; /* n_amp: > channels first */
 }
 
 static void test_defaults_are_the_schema(void **st)
@@ -104,9 +112,10 @@ static void test_defaults_are_the_schema(void **st)
 static void test_ranges_are_the_schema(void **st)
 {
     (void)st;
-    int checked = 0;
+    int checked = 0, readonly = 0;
     for (size_t k = 0; k < NROWS; k++) {
         const row_t *r = &rows[k];
+        readonly += r->readonly;
         if (r->readonly) continue;
         init_core();
         const int32_t hi = node_max(r);
@@ -117,11 +126,13 @@ static void test_ranges_are_the_schema(void **st)
             for (uint16_t ch = 0; ch < CHANNELS; ch++) assert_int_equal(get(r->id, ch), v);
         }
         if (r->min > INT32_MIN) expect_refused(0, 0, r->id, r->min - 1, RM_ERR_BAD_PARAM);
-        if (hi < INT32_MAX) expect_refused(0, 0, r->id, hi + 1, RM_ERR_BAD_PARAM);
-        if (hi < r->max) expect_refused(0, 0, r->id, r->max, RM_ERR_BAD_PARAM); /* the node's cross-check */
+        if (hi < r->max) expect_refused(0, 0, r->id, hi + 1, beyond_max_err(r)); /* the node's cross-check */
+        else if (hi < INT32_MAX) expect_refused(0, 0, r->id, hi + 1, RM_ERR_BAD_PARAM);
+        if (hi < r->max) expect_refused(0, 0, r->id, r->max, beyond_max_err(r));
         checked++;
     }
-    assert_int_equal(checked, RM_WIRE_PARAM_COUNT - 1); /* all but a_max */
+    assert_int_equal(readonly, 5); /* a_max, v_now, target, fault_cause, remnant */
+    assert_int_equal(checked, RM_WIRE_PARAM_COUNT - readonly);
     /* a_max <= 2000 V: the schema's a0 max is the limit, the node's is its table's */
     assert_int_equal(RM_WIRE_PARAM_A0_MAX, RM_A_MAX_LIMIT);
 }
@@ -134,6 +145,24 @@ static void test_a_max_read_only(void **st)
     assert_int_equal(get(RM_PARAM_A_MAX, 999), RM_VOLTS(400)); /* node scope: channel ignored */
     expect_refused(0, 0, RM_PARAM_A_MAX, RM_VOLTS(400), RM_ERR_BAD_PARAM);
     expect_refused(0, 0, RM_PARAM_A_MAX, RM_VOLTS(200), RM_ERR_BAD_PARAM);
+}
+
+/* the channel's state read back by GET_PARAM, never written by SET_PARAM */
+static void test_channel_state_read_only(void **st)
+{
+    (void)st;
+    init_core();
+    const uint8_t ids[] = {RM_PARAM_V_NOW, RM_PARAM_TARGET, RM_PARAM_FAULT_CAUSE, RM_PARAM_REMNANT};
+    for (size_t k = 0; k < sizeof ids; k++) {
+        assert_int_equal(get(ids[k], 1), 0);
+        expect_refused(0, 0, ids[k], 0, RM_ERR_BAD_PARAM);
+    }
+    const rm_target_t t = {1, RM_Y_ONE / 4};
+    assert_int_equal(rm_core_set_targets(&core, &t, 1), 0);
+    assert_int_equal(get(RM_PARAM_TARGET, 1), RM_Y_ONE / 4);
+    assert_int_equal(get(RM_PARAM_TARGET, 0), 0);
+    int32_t v = 0;
+    assert_int_equal(rm_core_get_param(&core, RM_PARAM_V_NOW, CHANNELS, &v), -RM_ERR_BAD_CHANNEL);
 }
 
 static void test_get_param(void **st)
@@ -246,6 +275,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_defaults_are_the_schema), cmocka_unit_test(test_ranges_are_the_schema),
         cmocka_unit_test(test_a_max_read_only),         cmocka_unit_test(test_get_param),
+        cmocka_unit_test(test_channel_state_read_only),
         cmocka_unit_test(test_all_or_nothing),          cmocka_unit_test(test_gain_rounding_one_way),
         cmocka_unit_test(test_init_checks_node_params),
     };

@@ -27,13 +27,25 @@
  *   AWAIT_MEASUREMENT (until a measurement, or FAULT after timeout_us) -> UPDATE (the law runs
  *   in the next tick) -> RESET (next pulse) | HOLD (stop_reason CONVERGED / ITERATION_CAP /
  *   UNREACHABLE / STOPPED) | FAULT.
- *   HOLD: after CONVERGED a measurement with |y - y_d| > max(reengage, tol) re-engages (RESET);
- *   a new target re-engages any HOLD except STOPPED; START re-engages every HOLD.
+ *   HOLD: after CONVERGED a requested measurement (rm_core_verify) with |y - y_d| >
+ *   max(reengage, tol) re-engages (RESET); a new target is stored and waits for START when
+ *   hold_needs_start = 1 (the default: a target write is high-voltage motion), else it
+ *   re-engages any HOLD except STOPPED; START re-engages every HOLD.
+ *   Measurements are acted on only when the node asked for one (AWAIT_MEASUREMENT, or a
+ *   pending verify); any other is refused (-RM_ERR_STATE; the glue counts and reports it).
  *   STOP: the pulse in progress is finished (and measured), then HOLD / STOPPED; channels not
  *   yet driven go to HOLD at once. ABORT: every channel in range leaves the drive at once with
  *   a ramp to 0 V (emitted first by the next tick, by the amplifier it already holds) -> IDLE /
- *   STOPPED. A measurement equal to RM_SENSOR_LOST faults the channel (ramp to 0 V if needed).
- *   CLEAR_FAULT: FAULT -> IDLE.
+ *   STOPPED. A requested measurement equal to RM_SENSOR_LOST faults the channel (ramp to 0 V if
+ *   needed). CLEAR_FAULT: FAULT -> IDLE. START refuses a range with a FAULT channel in it.
+ * Faults carry a cause (rm_channel_t.fault_cause, GET_PARAM fault_cause): the negated error
+ *   code, e.g. -RM_ERR_MEASUREMENT_TIMEOUT, -RM_ERR_SENSOR_LOST, -RM_ERR_LAW_FAULT, a law
+ *   error (-RM_ERR_TINY_DENOMINATOR ...), -RM_ERR_MEASUREMENTS_STOPPED; rm_core_faults counts them.
+ * Measurement loss: while measurements are due and none was accepted for stall_us, no
+ *   amplifier is granted (no new pulse starts; pulses in progress finish); after timeout_us
+ *   without any, every active channel faults with -RM_ERR_MEASUREMENTS_STOPPED (the channel
+ *   that timed out with -RM_ERR_MEASUREMENT_TIMEOUT), ramping to 0 V. A single channel whose
+ *   measurement is lost while others arrive faults alone (MEASUREMENT_TIMEOUT).
  * Drive timing: a segment from v to v' takes ceil(|v' - v| / slew) + settle_us; the next
  * segment of that channel is emitted by the first tick after that. At most n_amp channels hold
  * an amplifier at once (from the reset segment to the measured return to 0 V); free amplifiers
@@ -48,12 +60,16 @@
 #include "remnant/error.h"
 #include "remnant/fixed.h"
 #include "remnant/law.h"
+#include "remnant/limits.h"
 #include "remnant/model.h"
 #include "remnant/table.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* Firmware release (the package's version); the wire's version is RM_WIRE_PROTOCOL_VERSION. */
+#define RM_FIRMWARE_VERSION "0.1.0"
 
 #ifndef RM_MAX_CHANNELS
 #define RM_MAX_CHANNELS 256
@@ -83,8 +99,9 @@ typedef enum {
     RM_OP_SET_PARAM = 6,
     RM_OP_SET_TARGET_ALL = 7,
     RM_OP_CLEAR_FAULT = 8,
-    RM_OP_GET_PARAM = 9 /* answered with a value: the port calls rm_core_get_param (rm_core_command
-                         * rejects it with -RM_ERR_BAD_OPCODE) */
+    RM_OP_GET_PARAM = 9, /* answered with a value: the port calls rm_core_get_param (rm_core_command
+                          * rejects it with -RM_ERR_BAD_OPCODE) */
+    RM_OP_VERIFY = 10    /* rm_core_verify on the command's range */
 } rm_opcode_t;
 
 /* SET_PARAM / GET_PARAM parameter ids; ranges, defaults and scopes are the schema's
@@ -100,6 +117,11 @@ typedef enum {
 #define RM_PARAM_FALLBACK 8U    /* value RM_FALLBACK_* */
 #define RM_PARAM_GAIN 9U        /* channel model gain, Q16.16, > 0 */
 #define RM_PARAM_OFFSET 10U     /* channel model offset, Q11.20 */
+/* read-only, per channel (GET_PARAM): */
+#define RM_PARAM_V_NOW 20U       /* voltage applied now, Q20.11 */
+#define RM_PARAM_TARGET 21U      /* target y_d, Q11.20 */
+#define RM_PARAM_FAULT_CAUSE 22U /* the negated error code that faulted the channel, 0 if none */
+#define RM_PARAM_REMNANT 23U     /* the last measured remnant, Q11.20 */
 /* Node wide (the channel range is ignored): */
 #define RM_PARAM_SLEW 32U       /* V/ms, 1..65535 */
 #define RM_PARAM_TIMEOUT_US 33U /* > 0 (default 1000000) */
@@ -107,6 +129,8 @@ typedef enum {
 #define RM_PARAM_SETTLE_US 35U  /* >= 0 */
 #define RM_PARAM_A_MAX 36U      /* Q20.11, the node's A_max (its table's): read-only */
 #define RM_PARAM_STATUS_EACH_ITERATION 60U /* 0 / 1: ChannelStatus per iteration (rm_core_config_t) */
+#define RM_PARAM_HOLD_NEEDS_START 40U /* 0/1: a target written to a HOLD channel waits for START */
+#define RM_PARAM_STALL_US 41U   /* no new pulse while measurements are this late (us) */
 
 /* A NodeCommand, as decoded by the port. channel_count == 0 means all channels (channel_first
  * must still be a valid channel, normally 0); otherwise channel_first .. +channel_count-1 must
@@ -163,6 +187,8 @@ typedef struct rm_core_config {
     uint32_t timeout_us;     /* AWAIT_MEASUREMENT timeout, > 0 (default 1 s) */
     uint32_t settle_us;      /* extra time after each segment */
     uint8_t status_each_iteration; /* 1: status per completed iteration too; 0: stops + QUERY */
+    uint32_t stall_us;       /* no new pulse while measurements are due and none came for this long */
+    uint8_t hold_needs_start; /* 1: a target written to a HOLD channel waits for START */
 } rm_core_config_t;
 
 /* Per-channel state (internal layout; read it through rm_core_channel_status). */
@@ -183,7 +209,16 @@ typedef struct rm_channel {
     uint8_t ix_state;   /* internal: the state it is counted under */
     int32_t gain;       /* channel calibration gain, Q16.16 (the model holds it times the table's) */
     int32_t offset;     /* channel calibration offset, Q11.20 (plus the table's) */
+    int16_t fault_cause; /* negated error code that faulted the channel (wire enum Error), 0 if none */
 } rm_channel_t;
+
+/* The faults since init (rm_core_faults): the port reports the new ones (NodeError). */
+typedef struct rm_fault_log {
+    uint32_t count;       /* channel faults so far (wraps) */
+    int16_t last_cause;   /* negated error code of the latest */
+    uint16_t last_channel;
+    uint32_t stops;       /* node-wide MEASUREMENTS_STOPPED events so far */
+} rm_fault_log_t;
 
 typedef struct rm_core {
     rm_core_config_t cfg;
@@ -202,17 +237,22 @@ typedef struct rm_core {
     uint32_t ix_timeout_at;    /* no AWAIT_MEASUREMENT channel times out before this */
     uint32_t ix_timeout_us;    /* the timeout ix_timeout_at was computed with */
     uint32_t ix_amp_due;       /* no amplifier holder's segment is done before this */
+    uint16_t n_amp_hw;         /* amplifiers the node has (cfg.n_amp at init): SET_PARAM n_amp <= it */
+    uint16_t cmd_affected;     /* channels the last accepted command acted on (rm_core_command_affected) */
+    uint32_t meas_clock;       /* last accepted measurement, or when the first one became due */
+    rm_fault_log_t faults;
     rm_channel_t ch[RM_MAX_CHANNELS];
 } rm_core_t;
 
 /* Fill cfg with defaults (table NULL: set it): channels RM_MAX_CHANNELS, the rest the schema's
  * parameter defaults: n_amp 8, slew 100 V/ms, timeout 1000000 us (1 s: a loaded host answers
- * late; SET_PARAM TIMEOUT_US changes it), settle 0. */
+ * late; SET_PARAM TIMEOUT_US changes it), settle 0, stall 200000 us, hold_needs_start 1. */
 void rm_core_config_default(rm_core_config_t *cfg);
 
 /* Initialize the node: every channel IDLE at 0 V, law SAFE_SECANT with default parameters,
  * target 0, model in negative saturation. Validates cfg: the node parameters within the schema's
- * ranges, n_amp <= channels, table A_max in [1 V, RM_A_MAX_LIMIT]. */
+ * ranges, n_amp <= channels, table A_max in [1 V, RM_A_MAX_LIMIT], the hard limits (limits.h:
+ * slew, n_amp). cfg.n_amp is the node's amplifier count: SET_PARAM n_amp never exceeds it. */
 int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg);
 
 /* Give one channel its own table (same A_max as the node's) and/or calibration (gain Q16.16 > 0,
@@ -222,9 +262,27 @@ int rm_core_set_channel_model(rm_core_t *core, uint16_t channel, const rm_table_
 
 /* Execute a NodeCommand. Returns 0 or a negated error; on error NOTHING changes. SET_PARAM:
  * -RM_ERR_BAD_PARAM for an unknown or read-only id or a value outside the schema's range or the
- * node's (a0, a1 <= A_max, n_amp <= channels); every addressed channel is validated before any
- * is changed. GET_PARAM: -RM_ERR_BAD_OPCODE (use rm_core_get_param). */
+ * node's (a0, a1 <= A_max, n_amp <= channels); -RM_ERR_HARD_LIMIT for a value beyond a hard
+ * limit (limits.h: slew <= RM_SLEW_LIMIT, n_amp <= the amplifiers the node was initialized
+ * with); every addressed channel is validated before any is changed. START:
+ * -RM_ERR_CHANNELS_FAULTED when a channel of the range is in FAULT (none is started).
+ * GET_PARAM: -RM_ERR_BAD_OPCODE (use rm_core_get_param). VERIFY: rm_core_verify. */
 int rm_core_command(rm_core_t *core, const rm_command_t *cmd);
+
+/* What the last accepted rm_core_command acted on (a rejected one changes nothing): on success the channels it started (START), verifies
+ * (VERIFY), or the size of its range (the others; 0 for node parameters); after
+ * -RM_ERR_CHANNELS_FAULTED the number of FAULT channels in the range. */
+uint16_t rm_core_command_affected(const rm_core_t *core);
+
+/* Verify channels first .. first+count-1 (count 0 = all) with a measurement only: each channel
+ * at rest (IDLE, HOLD or FAULT) and at 0 V gets one drive segment to 0 V with measure = 1 (no
+ * motion); its answer is handed to the HOLD logic (a HOLD channel outside its re-engage band
+ * re-engages), updates the channel's remnant and error otherwise. Other channels are skipped.
+ * Returns the number of channels verified, or -RM_ERR_BAD_CHANNEL / -RM_ERR_INVALID_ARGUMENT. */
+int rm_core_verify(rm_core_t *core, uint16_t first, uint16_t count);
+
+/* The fault log (counts and the latest cause). */
+const rm_fault_log_t *rm_core_faults(const rm_core_t *core);
 
 /* GET_PARAM: the raw value (the parameter's wire format) of param_id into *value: of `channel`
  * for a channel parameter, of the node for a node parameter (channel ignored). 0,
@@ -239,8 +297,10 @@ int rm_core_get_param(const rm_core_t *core, uint8_t param_id, uint16_t channel,
  * is finished); IDLE / FAULT / HOLD-STOPPED just store it (START uses it). */
 int rm_core_set_targets(rm_core_t *core, const rm_target_t *targets, size_t count);
 
-/* A measurement of `channel` (Q11.20). In AWAIT_MEASUREMENT: stored, state UPDATE. In HOLD:
- * re-engage check. RM_SENSOR_LOST: FAULT. Otherwise ignored (returns -RM_ERR_STATE). */
+/* A measurement of `channel` (Q11.20), acted on only when the node asked for one: in
+ * AWAIT_MEASUREMENT stored, state UPDATE; for a pending verify handed to the HOLD logic.
+ * RM_SENSOR_LOST (when asked): FAULT with cause -RM_ERR_SENSOR_LOST. Otherwise nothing changes
+ * and it returns -RM_ERR_STATE (unsolicited). */
 int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, int32_t y);
 
 /* Advance to now_us: timeouts, law updates, amplifier grants; writes up to cap segments to out

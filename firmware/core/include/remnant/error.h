@@ -33,7 +33,14 @@ enum {
     RM_ERR_BAD_OPCODE = 15,  /* unknown NodeCommand opcode */
     RM_ERR_BAD_LAW = 16,     /* unknown update law */
     RM_ERR_BAD_PARAM = 17,   /* unknown parameter id or value out of range */
-    RM_ERR_STATE = 18        /* operation not valid in the channel's current state */
+    RM_ERR_STATE = 18,       /* operation not valid in the channel's current state */
+    RM_ERR_CHANNELS_FAULTED = 19,     /* START refused: channels of the range are in FAULT */
+    RM_ERR_HARD_LIMIT = 20,           /* beyond a hard limit of the build or node (limits.h) */
+    RM_ERR_LAW_FAULT = 21,            /* the law stopped with FAULT (a fault cause) */
+    RM_ERR_MEASUREMENTS_STOPPED = 22, /* no measurement for timeout_us while some were due */
+    /* fault causes the core raises with the wire's codes of the CAN glue (same values) */
+    RM_ERR_SENSOR_LOST = 36,          /* the sensor reported the channel lost */
+    RM_ERR_MEASUREMENT_TIMEOUT = 37   /* the channel's measurement did not come within timeout_us */
 };
 
 /* Human-readable text of an error code, negated or not (the schema's text of the wire code;

@@ -15,7 +15,13 @@
  *   NodeCommand   -> rm_core_command() (GET_PARAM: rm_core_get_param(), Detail = the raw
  *                    value) -> one CommandAck
  *   SetTargets    -> rm_core_set_targets() -> one CommandAck (opcode 64)
- *   Measurements  -> rm_core_on_measurement() per slot; problems -> NodeError
+ *   Measurements  -> rm_core_on_measurement() per slot, only when the slot's Seq is the drive
+ *                    frame that carried that channel's measured segment (else STALE_MEASUREMENT,
+ *                    counted, never acted on); the core refuses what it did not ask for
+ *                    (UNEXPECTED_MEASUREMENT, counted); problems -> NodeError
+ * Faults of the core (rm_core_faults) -> one NodeError per poll that finds new ones: Code = the
+ *   latest cause (MEASUREMENTS_STOPPED when measurements stopped), Channel = the channel when
+ *   one faulted (else CHANNEL_NONE), Detail = how many faulted since the last report.
  * Malformed frames (wrong length, count outside 1..slots, channel out of range, reserved
  * opcode) are answered with a negative CommandAck (if the frame's seq is readable) or a
  * NodeError, and change nothing.
@@ -80,8 +86,13 @@ enum {
     RM_CAN_ERR_TX_OVERFLOW = 34,
     RM_CAN_ERR_UNEXPECTED_MEASUREMENT = 35,
     RM_CAN_ERR_SENSOR_LOST = 36,
-    RM_CAN_ERR_MEASUREMENT_TIMEOUT = 37
+    RM_CAN_ERR_MEASUREMENT_TIMEOUT = 37,
+    RM_CAN_ERR_STALE_MEASUREMENT = 38,
+    RM_CAN_ERR_DUPLICATE_NODE = 39,
+    RM_CAN_ERR_RX_OVERFLOW = 40
 };
+
+#define RM_CAN_MEAS_ASKED 0x100U /* meas_seq: a measurement is awaited */
 
 /* Heartbeat.State (tied to RM_WIRE_NODE_STATE_* in src/tx.c) */
 enum { RM_CAN_NODE_IDLE = 0, RM_CAN_NODE_RUNNING = 1, RM_CAN_NODE_ABORTING = 2, RM_CAN_NODE_FAULT = 3 };
@@ -93,6 +104,8 @@ typedef struct rm_can_counters {
     uint32_t tx_frames;       /* frames handed out by rm_can_poll_tx */
     uint32_t tx_segments;     /* drive segments handed out */
     uint32_t dropped;         /* ack/error frames lost to a full queue + drops the port reported */
+    uint32_t rx_unexpected;   /* measurements no channel asked for (never acted on) */
+    uint32_t rx_stale;        /* measurements whose Seq is not the drive frame that asked for them */
 } rm_can_counters_t;
 
 /* A wait for a fuller frame: since when (valid while on). */
@@ -125,6 +138,10 @@ typedef struct rm_can_glue {
     uint8_t prefer_status;        /* fairness between drive and status frames */
     uint8_t shutting_down;
     int32_t v_last[RM_MAX_CHANNELS]; /* last voltage sent to each channel, Q20.11 */
+    uint16_t meas_seq[RM_MAX_CHANNELS]; /* RM_CAN_MEAS_ASKED | Seq of the drive frame that carried the
+                                         * channel's measured segment, 0 when none is awaited */
+    uint32_t faults_seen;         /* rm_core_faults().count already reported */
+    uint32_t stops_seen;          /* rm_core_faults().stops already reported */
     rm_can_counters_t count;
 } rm_can_glue_t;
 
