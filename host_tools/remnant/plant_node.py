@@ -8,13 +8,28 @@ filter: only ``0x100 + node`` of the served nodes), applies their segments as ba
 every ``Measure = 1`` segment with a Measurements frame (up to 15 results, same node, the Seq of
 the DriveSegments frame answered).
 
-Segments of one frame are applied as simultaneous batches of distinct channels (BatchPlant's
-rule); a channel that appears again starts the next batch, and measurements are taken at the end
-of the batch that holds their segment (after the segment, before the channel's next one).
+Without coupling, segments of one frame are applied as simultaneous batches of distinct
+channels (BatchPlant's rule; exact, since each channel's input is then its own monotone ramp):
+a channel that appears again starts the next batch, and measurements are taken at the end of the
+batch that holds their segment (after the segment, before the channel's next one).
+
+With coupling (``timed``), every segment is a ramp in time (BatchPlant.schedule): it starts when
+its frame has arrived (or when the channel's previous ramp ends, if later) and runs at the
+frame's slew, so a neighbour's ramp acts on a channel exactly as far as the two overlap in time;
+a measured segment is measured at the end of its ramp (the answer's due time).
 
 Timing: an answer is due once the measured segment has ramped (``|dV| / Slew`` after the
 DriveSegments frame ended on the bus), like a real amplifier and sensor (``--no-ramp-delay``
-answers at once).
+answers at once; the timed plant then measures ahead of the wall clock).
+
+Safety (:mod:`remnant.plant_limits`): every segment is checked against the node's A_max, the
+plant's ``max_slew`` and the node's channel count; violations are counted
+(``unsafe_segments``) and never applied beyond the limit. The amplifier watchdog
+(:mod:`remnant.plant_watchdog`) ramps a silent node's channels to 0 V. The truth
+(:mod:`remnant.plant_truth`) is every channel's noise-free remnant, as CSV and on LCM.
+
+Bus down: the plant says so in one line, drops the answers that fall due meanwhile, waits for
+the interface to come back up and serves again.
 
 Pacing: a :class:`~remnant.can.pacing.BusClock` accounts every frame the plant sees and sends at
 its worst-case length (CAN FD, BRS, e.g. 1/5 Mbit/s); the plant reserves each own frame's slot
@@ -33,6 +48,7 @@ retries.
 """
 from __future__ import annotations
 
+import errno
 import select
 import signal
 import socket
@@ -40,6 +56,7 @@ import struct
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -47,6 +64,9 @@ from remnant.can.bus import (CAN_EFF_FLAG, CAN_RTR_FLAG, CANFD_MTU, RawSender, k
                              pack_fd, recv_records)
 from remnant.can.codec import Protocol, protocol
 from remnant.can.pacing import BusClock
+from remnant.plant_limits import DEFAULT_MAX_SLEW, slew_applied, slew_violations
+from remnant.plant_truth import write_truth_csv
+from remnant.plant_watchdog import Watchdog
 from remnant.wire import (AFRAC_SCALE, BASE_MASK, FIELDS, MAX_NODES, NODE_MASK,
                           REMNANT_SENSOR_LOST, VOLT_SCALE)
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
@@ -59,8 +79,15 @@ class PlantStats:
     frames_rx: int = 0
     frames_bad: int = 0  # wrong length / node / count
     segments: int = 0
-    segments_bad: int = 0  # channel outside the node's range
+    segments_bad: int = 0  # channel outside the node's range (dropped)
     voltages_clipped: int = 0  # segment voltage beyond +-A_max (clipped to it)
+    slews_clipped: int = 0  # segments of frames with slew 0 or above max_slew (run at max_slew)
+    unsafe_segments: int = 0  # segments with at least one of the three violations (goal 0)
+    watchdog_trips: int = 0  # nodes gone silent whose channels were ramped to 0 V
+    watchdog_channels: int = 0  # channels the watchdog ramped to 0 V
+    bus_down_events: int = 0
+    answers_dropped: int = 0  # Measurements frames due while the bus was down
+    truth_writes: int = 0
     batches: int = 0
     measurements: int = 0
     frames_tx: int = 0
@@ -87,8 +114,12 @@ class PlantServer:
 
     def __init__(self, plant, *, nodes: list[int], channels_per_node: int, a_max: float,
                  proto: Protocol | None = None, sensor_lost: set[int] | None = None,
-                 out=sys.stderr) -> None:
+                 timed: bool = False, max_slew: float = DEFAULT_MAX_SLEW, out=sys.stderr) -> None:
+        if not max_slew > 0:
+            raise ValueError(f"max_slew must be > 0 V/ms, not {max_slew!r}")
         self.plant = plant
+        self.timed = timed
+        self.max_slew = float(max_slew)
         self.a_max = float(a_max)
         self.out = out
         self._a_max_warned: set[int] = set()
@@ -143,8 +174,9 @@ class PlantServer:
             bad_count = (d["Count"] < 1) | (d["Count"] > self.drive.n_slots)
             mask = self._slots[None, :] < count[:, None]
             frame = np.broadcast_to(np.arange(n)[:, None], mask.shape)[mask]
+            volts, clipped = self._volts(d["Voltage"][mask])
             return (frame, nodes[frame], d["Channel"][mask], d["Measure"][mask],
-                    self._volts(d["Voltage"][mask]), d["Seq"], d["Slew"], int(bad_count.sum()))
+                    volts, clipped, d["Seq"], d["Slew"], int(bad_count.sum()))
         frames, chans, meas, volts, seqs, slews, bad = [], [], [], [], [], [], 0
         ci, mi, vi = self._ci, self._mi, self._vi
         for k in range(n):
@@ -159,15 +191,38 @@ class PlantServer:
                 meas.append(s[mi])
                 volts.append(s[vi])
         frame = np.array(frames, dtype=np.intp)
+        v, clipped = self._volts(np.array(volts, dtype=np.float64))
         return (frame, nodes[frame], np.array(chans, dtype=np.int64), np.array(meas, dtype=np.int64),
-                self._volts(np.array(volts, dtype=np.float64)), np.array(seqs), np.array(slews), bad)
+                v, clipped, np.array(seqs), np.array(slews), bad)
 
-    def _volts(self, raw: np.ndarray) -> np.ndarray:
-        """Volts of raw drive fractions, clipped to +-A_max."""
+    def _volts(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Volts of raw drive fractions, clipped to +-A_max, and the mask of the clipped."""
         v = raw * self.vscale
         out = np.clip(v, -self.a_max, self.a_max)
-        self.stats.voltages_clipped += int(np.count_nonzero(out != v))
-        return out
+        clipped = out != v
+        self.stats.voltages_clipped += int(np.count_nonzero(clipped))
+        return out, clipped
+
+    def _decode(self, ids: np.ndarray, data: np.ndarray):
+        """The valid segments of a burst, checked and limited (:mod:`remnant.plant_limits`):
+        (frame, local channel, measure, volts, global channel, frame seqs, frame slews applied
+        (V/ms)); the counters updated."""
+        st = self.stats
+        frame, node, local, meas, volts, clipped, seqs, slews, bad = self._segments(ids, data)
+        st.frames_bad += bad
+        slews, slew_bad = slew_violations(slews, self.max_slew)
+        seg_slew_bad = slew_bad[frame]
+        ok = local < self.C
+        st.slews_clipped += int(np.count_nonzero(seg_slew_bad))
+        st.unsafe_segments += int(np.count_nonzero(clipped | seg_slew_bad | ~ok))
+        if not ok.all():
+            st.segments_bad += int((~ok).sum())
+            frame, node, local, meas, volts = frame[ok], node[ok], local[ok], meas[ok], volts[ok]
+        st.segments += len(frame)
+        gidx = np.fromiter((self.node_index[int(x)] for x in node), dtype=np.int64, count=len(node)) \
+            if len(self.nodes) > 1 else np.zeros(len(node), dtype=np.int64)
+        glob = np.ascontiguousarray(gidx * self.C + local, dtype=np.int64)
+        return frame, local, meas, volts, glob, seqs, slews
 
     # ------------------------------------------------------------------ handle
     def _handle_one(self, can_id: int, data: bytes) -> list[tuple[int, bytes, float]]:
@@ -179,12 +234,17 @@ class PlantServer:
         node = can_id & NODE_MASK
         base = self.node_index[node] * self.C
         ci, mi, vi, C, vscale, a_max = self._ci, self._mi, self._vi, self.C, self.vscale, self.a_max
+        slew, slew_bad = slew_applied(hdr["Slew"], self.max_slew)
         batches: list[list[tuple]] = []
         rank: dict[int, int] = {}
         for sl in slots:
             ch = sl[ci]
+            unsafe = slew_bad
+            if slew_bad:
+                st.slews_clipped += 1
             if ch >= C:
                 st.segments_bad += 1
+                st.unsafe_segments += 1
                 continue
             r = rank.get(ch, 0)
             rank[ch] = r + 1
@@ -194,6 +254,8 @@ class PlantServer:
             if not -a_max <= v <= a_max:
                 v = max(-a_max, min(a_max, v))
                 st.voltages_clipped += 1
+                unsafe = True
+            st.unsafe_segments += unsafe
             batches[r].append((base + ch, v, sl[mi], ch))
             st.segments += 1
         res_ch, res_raw = [], []
@@ -225,18 +287,21 @@ class PlantServer:
         out = []
         n_slots = self.meas.n_slots
         mid = self.meas_base + node
-        ramp_s = ramp / (hdr["Slew"] * 1000.0) if hdr["Slew"] else 0.0
+        ramp_s = ramp / (slew * 1000.0)
         for i in range(0, len(res_ch), n_slots):
             out.append((mid, self.meas.pack({"Count": min(n_slots, len(res_ch) - i), "Seq": hdr["Seq"]},
                                             list(zip(res_ch[i:i + n_slots], res_raw[i:i + n_slots]))),
                         ramp_s))
         return out
 
-    def handle(self, ids: np.ndarray, data: np.ndarray) -> list[tuple[int, bytes, float]]:
+    def handle(self, ids: np.ndarray, data: np.ndarray, t: float | None = None) -> list[tuple]:
         """Apply the DriveSegments frames (``ids`` (N,), ``data`` (N, 64) uint8, already checked
-        for length) and return the Measurements frames to send as (can_id, 64-byte data,
-        ramp seconds): the answer is due once the longest measured segment of its DriveSegments
-        frame has ramped (|dV| / Slew) after the frame arrived."""
+        for length) that arrived at time ``t`` (s, the plant's clock: time.monotonic in the node
+        loop; None: the plant's own time) and return the Measurements frames to send as
+        (can_id, payload, ramp seconds): the answer is due once the longest measured segment of
+        its DriveSegments frame has ramped (|dV| / Slew) after the frame arrived. The payload is
+        the 64-byte data, or (timed plant) a :class:`PendingAnswer` that :meth:`answer` turns
+        into it once its time has come."""
         st = self.stats
         n = len(ids)
         if n == 0:
@@ -249,23 +314,16 @@ class PlantServer:
             if n == 0:
                 return []
         st.frames_rx += n
+        if self.timed:
+            return self._handle_timed(ids, data, t)
         if n < 8:
             out = []
             for k in range(n):
                 out += self._handle_one(int(ids[k]), data[k].tobytes())
             return out
-        frame, node, local, meas, volts, seqs, slews, bad = self._segments(ids, data)
-        st.frames_bad += bad
-        ok = local < self.C
-        if not ok.all():
-            st.segments_bad += int((~ok).sum())
-            frame, node, local, meas, volts = frame[ok], node[ok], local[ok], meas[ok], volts[ok]
-        st.segments += len(frame)
+        frame, local, meas, volts, glob, seqs, slews = self._decode(ids, data)
         if len(frame) == 0:
             return []
-        gidx = np.fromiter((self.node_index[int(x)] for x in node), dtype=np.int64, count=len(node)) \
-            if len(self.nodes) > 1 else np.zeros(len(node), dtype=np.int64)
-        glob = np.ascontiguousarray(gidx * self.C + local, dtype=np.int64)
 
         # Batches of distinct channels: batch r holds every segment that is the r-th of its
         # channel in this burst (a channel's segments keep their order; BatchPlant takes a
@@ -302,13 +360,10 @@ class PlantServer:
         y = np.concatenate(m_val)
         o = np.argsort(mp, kind="stable")  # back to segment order (grouped by frame)
         mp, y = mp[o], y[o]
-        raw = np.clip(np.rint(y / self.rscale), REMNANT_SENSOR_LOST + 1, self.raw_max).astype(np.int64)
-        if self.sensor_lost:
-            raw[np.isin(glob[mp], list(self.sensor_lost))] = REMNANT_SENSOR_LOST
+        raw = self._remnant_raw(y, glob[mp])
         mf = frame[mp]
         mch = local[mp]
-        slew_seg = slews[mf].astype(np.float64) * 1000.0  # V/s
-        ramp_seg = np.divide(ramp_v[mp], slew_seg, out=np.zeros(len(mp)), where=slew_seg > 0)
+        ramp_seg = ramp_v[mp] / (slews[mf] * 1000.0)  # s; applied slews are > 0
         st.measurements += len(mp)
         # one Measurements frame per answered DriveSegments frame (15 slots >= its segments)
         n_slots = self.meas.n_slots
@@ -337,6 +392,88 @@ class PlantServer:
                                                        list(zip(mch_l[i:j], raw_l[i:j]))), ramp_f[k]))
         return out
 
+    def _remnant_raw(self, y: np.ndarray, glob: np.ndarray) -> np.ndarray:
+        """Raw Measurements remnants of outputs ``y`` of global channels ``glob``: clipped above
+        the sensor-lost code, which the --sensor-lost channels report."""
+        raw = np.clip(np.rint(y / self.rscale), REMNANT_SENSOR_LOST + 1, self.raw_max).astype(np.int64)
+        if self.sensor_lost:
+            raw[np.isin(glob, list(self.sensor_lost))] = REMNANT_SENSOR_LOST
+        return raw
+
+    # ------------------------------------------------------------------ timed (coupled) plant
+    def _handle_timed(self, ids: np.ndarray, data: np.ndarray, t: float | None) -> list[tuple]:
+        """Every segment a ramp from time ``t`` (BatchPlant.schedule); one PendingAnswer per
+        DriveSegments frame with measured segments (more if a frame held over 15)."""
+        frame, local, meas, volts, glob, seqs, slews = self._decode(ids, data)
+        if len(frame) == 0:
+            return []
+        t = self.plant.now if t is None else float(t)
+        self.v[glob] = volts  # later segments of a channel come later: the last target wins
+        end, tickets = self.plant.schedule(glob, volts, slews[frame] * 1000.0, meas, t)
+        mp = np.nonzero(meas)[0]
+        if not len(mp):
+            return []
+        self.stats.measurements += len(mp)
+        mf = frame[mp]
+        starts = np.r_[0, np.nonzero(mf[1:] != mf[:-1])[0] + 1].tolist()
+        out = []
+        n_slots = self.meas.n_slots
+        for a, b in zip(starts, starts[1:] + [len(mp)]):
+            f = int(mf[a])
+            can_id = self.meas_base + (int(ids[f]) & NODE_MASK)
+            for i in range(a, b, n_slots):
+                sel = mp[i:min(i + n_slots, b)]
+                pa = PendingAnswer(can_id, int(seqs[f]), local[sel], glob[sel], tickets[sel],
+                                   float(end[sel].max()))
+                out.append((can_id, pa, max(0.0, pa.end - t)))
+        return out
+
+    def answer(self, pending: "PendingAnswer") -> bytes:
+        """The Measurements data of a pending answer: the plant advanced to the end of its
+        measured ramps, their measurements taken."""
+        self.plant.advance(pending.end)
+        raw = self._remnant_raw(np.asarray(self.plant.take(pending.tickets)), pending.glob)
+        return self.meas.pack({"Count": len(raw), "Seq": pending.seq},
+                              list(zip(pending.local.tolist(), raw.tolist())))
+
+    # ------------------------------------------------------------------ truth, watchdog
+    def truth(self, t: float | None = None, *, settled: bool = False) -> np.ndarray:
+        """True (noise-free) remnants (FS), (len(nodes), channels per node): at time ``t``
+        (timed plant; None: its own time), or once every ramp received has ended (``settled``)."""
+        if self.timed:
+            when = self.plant.now if t is None else float(t)
+            if settled:
+                when = max(when, self.plant.settled_time)
+            self.plant.advance(when)
+        return np.asarray(self.plant.outputs(), dtype=np.float64).reshape(len(self.nodes), self.C)
+
+    def park(self, node: int, slew_v_per_ms: float, t: float | None = None) -> int:
+        """Ramp every channel of ``node`` that is not at 0 V to 0 V at ``slew_v_per_ms`` (the
+        amplifier watchdog); returns how many."""
+        base = self.node_index[node] * self.C
+        g = base + np.nonzero(self.v[base:base + self.C])[0]
+        if len(g):
+            zeros = np.zeros(len(g))
+            if self.timed:
+                self.plant.schedule(g, zeros, np.full(len(g), slew_v_per_ms * 1000.0), None,
+                                    self.plant.now if t is None else float(t))
+            else:  # uncoupled: each channel's own monotone ramp, its end value is exact
+                self.plant.apply(g, zeros)
+            self.v[g] = 0.0
+        self.stats.watchdog_channels += len(g)
+        return len(g)
+
+
+@dataclass
+class PendingAnswer:
+    """A Measurements frame of the timed plant, waiting for the end of its measured ramps."""
+    can_id: int
+    seq: int
+    local: np.ndarray  # local channels, in segment order
+    glob: np.ndarray  # their global channels
+    tickets: np.ndarray  # BatchPlant.schedule tickets
+    end: float  # s: when the last of them has ended
+
 
 def records_to_arrays(records: list[bytes]):
     """(ids, lens, data) of raw ``struct canfd_frame`` records (classic records are dropped)."""
@@ -348,12 +485,30 @@ def records_to_arrays(records: list[bytes]):
     return ids, arr[:, 4], arr[:, 8:]
 
 
+class BusDown(Exception):
+    """The CAN interface went down (ENETDOWN on a socket)."""
+
+
+_BUS_DOWN_ERRNOS = (errno.ENETDOWN,)
+
+
+def interface_up(channel: str) -> bool:
+    """IFF_UP of the interface (sysfs); False when it is gone or unreadable."""
+    try:
+        return bool(int((Path("/sys/class/net") / channel / "flags").read_text(), 16) & 0x1)
+    except (OSError, ValueError):
+        return False
+
+
 class PlantNode:
-    """The I/O loop around a :class:`PlantServer` on an open python-can socketcan bus."""
+    """The I/O loop around a :class:`PlantServer` on an open python-can socketcan bus: pacing,
+    due answers, stats lines, the amplifier watchdog, the truth (file on exit and SIGUSR1, LCM
+    each second with segments) and surviving the bus going down."""
 
     def __init__(self, bus, server: PlantServer, clock: BusClock, *, channel_name: str = "vcan0",
                  stats_interval: float = 0.0, ramp_delay: bool = True, account_all: bool = True,
-                 out=sys.stderr) -> None:
+                 watchdog_s: float = 0.0, watchdog_slew: float = 100.0,
+                 truth_out: str | None = None, truth_publish=None, out=sys.stderr) -> None:
         self.bus = bus
         self.server = server
         self.clock = clock
@@ -361,28 +516,99 @@ class PlantNode:
         self.tx = RawSender(bus)
         self.stats_interval = stats_interval
         self.ramp_delay = ramp_delay
-        # a second socket sees the rest of the protocol's frames, for the bus-time accounting
-        self.other = self._open_other(channel_name) if account_all else None
+        self.account_all = account_all
+        self.watchdog = Watchdog(server.nodes, watchdog_s)
+        self.watchdog_slew = float(watchdog_slew)  # V/ms
+        self.truth_out = truth_out
+        self.truth_publish = truth_publish
+        # a second socket sees the rest of the protocol's frames: bus-time accounting, AMax
+        # check, heartbeats for the watchdog
+        self.other = self._open_other(channel_name) if account_all or self.watchdog.enabled else None
         self._rsocks = [bus.socket] + ([self.other] if self.other is not None else [])
         self.out = out
         self.stop = False
+        self.truth_requested = False
 
     def install_signal_handlers(self) -> None:
         def handler(signum, frame):
             self.stop = True
 
+        def usr1(signum, frame):
+            self.truth_requested = True
+
         signal.signal(signal.SIGTERM, handler)
         signal.signal(signal.SIGINT, handler)
+        signal.signal(signal.SIGUSR1, usr1)
 
+    # ------------------------------------------------------------------ the truth
+    def write_truth(self, *, settled: bool = False) -> None:
+        """The truth now (or once every ramp has ended) into --truth-out, atomically."""
+        if self.truth_out is None:
+            return
+        srv = self.server
+        write_truth_csv(self.truth_out, srv.nodes, srv.truth(time.monotonic(), settled=settled))
+        srv.stats.truth_writes += 1
+
+    def publish_truth(self, *, settled: bool = False) -> None:
+        if self.truth_publish is not None:
+            srv = self.server
+            self.truth_publish(srv.nodes, srv.truth(time.monotonic(), settled=settled))
+
+    # ------------------------------------------------------------------ the loop
     def serve(self, duration: float = 0.0) -> dict:
+        t_end = time.monotonic() + duration if duration > 0 else float("inf")
+        self._due: list = []  # heap of (due time, n, can_id, payload): answers waiting for their ramp
+        self._n_due = 0
+        self._segments_seen = 0
+        while not self.stop:
+            try:
+                self._serve_until(t_end)
+                break
+            except BusDown as exc:
+                self._wait_for_bus(str(exc), t_end)
+        self.publish_truth(settled=True)
+        self.write_truth(settled=True)
+        return self.summary()
+
+    def _wait_for_bus(self, why: str, t_end: float) -> None:
+        st = self.server.stats
+        st.bus_down_events += 1
+        dropped = len(self._due)
+        st.answers_dropped += dropped
+        self._due.clear()
+        t0 = time.monotonic()
+        print(f"plant: bus {self.name} is down ({why}): {dropped} answers dropped, waiting for it "
+              "to come back up", file=self.out, flush=True)
+        while not self.stop and time.monotonic() < t_end and not interface_up(self.name):
+            time.sleep(0.05)
+        if interface_up(self.name):
+            for s in self._rsocks:  # the pending ENETDOWN (SO_ERROR clears it) and what queued are stale
+                s.getsockopt(socket.SOL_SOCKET, socket.SO_ERROR)
+                recv_records(s, 0.0, max_frames=100000)
+            print(f"plant: bus {self.name} is back up after {time.monotonic() - t0:.1f} s: serving again",
+                  file=self.out, flush=True)
+
+    def _send(self, can_id: int, payload) -> None:
+        if isinstance(payload, PendingAnswer):
+            payload = self.server.answer(payload)
+        try:
+            self.tx.send_raw(pack_fd(can_id, payload))
+        except OSError as exc:
+            if exc.errno in _BUS_DOWN_ERRNOS:
+                self.server.stats.answers_dropped += 1
+                raise BusDown(f"send: {exc.strerror}") from None
+            raise
+        self.server.stats.frames_tx += 1
+
+    def _serve_until(self, t_end: float) -> None:
         import heapq
 
         sock = self.bus.socket
-        srv, clk, st = self.server, self.clock, self.server.stats
-        t_end = time.monotonic() + duration if duration > 0 else float("inf")
+        srv, clk, st, wd = self.server, self.clock, self.server.stats, self.watchdog
+        due = self._due
         next_stats = time.monotonic() + self.stats_interval if self.stats_interval > 0 else float("inf")
-        due: list = []  # heap of (due time, n, can_id, data): answers waiting for their ramp
-        n_due = 0
+        next_truth = time.monotonic() + 1.0
+        meas_len = srv.meas.length
         while not self.stop:
             now = time.monotonic()
             if now >= t_end:
@@ -390,12 +616,25 @@ class PlantNode:
             if now >= next_stats:
                 self.print_stats()
                 next_stats = now + self.stats_interval
+            if self.truth_requested:
+                self.truth_requested = False
+                self.write_truth()
+            if now >= next_truth:
+                if st.segments != self._segments_seen:
+                    self._segments_seen = st.segments
+                    self.publish_truth()
+                next_truth = now + 1.0
+            for node, silent_s in wd.silent(now):
+                n = srv.park(node, self.watchdog_slew, now)
+                st.watchdog_trips = wd.trips
+                print(f"plant: watchdog: node {node} silent for {silent_s * 1e3:.0f} ms (no drive, no "
+                      f"heartbeat): {n} channels ramped to 0 V at {self.watchdog_slew:g} V/ms",
+                      file=self.out, flush=True)
             while due and due[0][0] <= now:
                 _, _, can_id, payload = heapq.heappop(due)
-                self.tx.send_raw(pack_fd(can_id, payload))
-                st.frames_tx += 1
+                self._send(can_id, payload)
                 now = time.monotonic()
-            wait = min(0.1, t_end - now)
+            wait = min(0.1, t_end - now, max(0.0, wd.next_check(now) - now))
             if due:
                 wait = max(0.0, min(wait, due[0][0] - now))
             r, _, _ = select.select(self._rsocks, [], [], wait)
@@ -409,6 +648,10 @@ class PlantNode:
                 first, anc, _f, _a = sock.recvmsg(CANFD_MTU, _ANC_TS)
             except (BlockingIOError, InterruptedError):
                 continue
+            except OSError as exc:
+                if exc.errno in _BUS_DOWN_ERRNOS:
+                    raise BusDown(f"receive: {exc.strerror}") from None
+                raise
             for level, typ, cdata in anc:
                 if typ == _SO_TIMESTAMPNS and len(cdata) >= 16:
                     sec, ns = struct.unpack_from("@qq", cdata)
@@ -431,35 +674,44 @@ class PlantNode:
                     end = clk.seen(L, now=now)
             ok = lens == srv.drive.length
             st.frames_bad += int((~ok).sum())
+            if wd.enabled:
+                for node in np.unique(ids & NODE_MASK).tolist():
+                    wd.heard(node, now)
             base = end if clk.paced else now  # the frames arrived at the end of their bus time
-            for can_id, payload, ramp in srv.handle(ids[ok], data[ok]):
+            for can_id, payload, ramp in srv.handle(ids[ok], data[ok], t=base):
                 # due: after the ramp, then its own slot on the emulated bus (reserved now, in
                 # order); never blocking, so receiving goes on while answers wait
                 ready = base + ramp if self.ramp_delay else now
-                t_done = clk.reserve(len(payload), now=max(ready, time.monotonic()))
+                t_done = clk.reserve(meas_len, now=max(ready, time.monotonic()))
                 if t_done - now > st.max_backlog_s:
                     st.max_backlog_s = t_done - now
                 if clk.paced or ready > now:
-                    n_due += 1
-                    heapq.heappush(due, (t_done if clk.paced else ready, n_due, can_id, payload))
+                    self._n_due += 1
+                    heapq.heappush(due, (t_done if clk.paced else ready, self._n_due, can_id, payload))
                 else:
-                    self.tx.send_raw(pack_fd(can_id, payload))
-                    st.frames_tx += 1
-        return self.summary()
+                    self._send(can_id, payload)
 
     def _account_other(self) -> None:
         """Bus time of the other protocol traffic (commands, acks, status, heartbeats); the
-        heartbeats' AMax checked against the plant's A_max."""
+        heartbeats' AMax checked against the plant's A_max; heartbeats feed the watchdog."""
         srv, clk, st = self.server, self.clock, self.server.stats
         hb_base = srv.p.base("Heartbeat")
         now = time.monotonic()
-        for rec in recv_records(self.other, 0.0, max_frames=1024):
+        try:
+            recs = recv_records(self.other, 0.0, max_frames=1024)
+        except OSError as exc:
+            if exc.errno in _BUS_DOWN_ERRNOS:
+                raise BusDown(f"receive: {exc.strerror}") from None
+            raise
+        for rec in recs:
             fd = len(rec) == CANFD_MTU
             cid = int.from_bytes(rec[:4], "little")
-            clk.seen(rec[4], fd=fd, brs=fd and bool(rec[5] & 1), eff=bool(cid & CAN_EFF_FLAG), now=now)
-            st.frames_other += 1
+            if self.account_all:
+                clk.seen(rec[4], fd=fd, brs=fd and bool(rec[5] & 1), eff=bool(cid & CAN_EFF_FLAG), now=now)
+                st.frames_other += 1
             if cid & BASE_MASK == hb_base and not cid & CAN_EFF_FLAG:
                 srv.check_heartbeat(cid & NODE_MASK, rec[8:8 + rec[4]])
+                self.watchdog.heard(cid & NODE_MASK, now)
 
     def _open_other(self, channel: str) -> socket.socket:
         p = self.server.p
@@ -487,9 +739,11 @@ class PlantNode:
 
     def print_stats(self) -> None:
         d = self.summary()
-        print(f"plant: rx {d['frames_rx']} tx {d['frames_tx']} seg {d['segments']} "
-              f"meas {d['measurements']} load {d['bus_load_percent']:.1f}% "
-              f"cpu {d['cpu_us_per_frame']:.1f} us/frame", file=self.out, flush=True)
+        print(f"plant: {d['elapsed_s']:.1f} s: rx {d['frames_rx']} frames, tx {d['frames_tx']} frames, "
+              f"{d['segments']} segments, {d['measurements']} measurements, "
+              f"bus load {d['bus_load_percent']:.1f} %, cpu {d['cpu_us_per_frame']:.1f} us/frame, "
+              f"unsafe {d['unsafe_segments']} segments, watchdog {d['watchdog_trips']} trips",
+              file=self.out, flush=True)
 
 
 # ---------------------------------------------------------------------- building the plant

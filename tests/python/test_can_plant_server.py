@@ -48,10 +48,14 @@ def server(n, nodes=(0,), a_max=A_MAX, **kw):
     return rec, PlantServer(rec, nodes=list(nodes), channels_per_node=n, a_max=a_max, proto=P, **kw)
 
 
+def arrays(msgs):
+    """(ids, data) of encoded messages, as the node loop hands them to handle()."""
+    ids, _lens, data = records_to_arrays([pack_fd(m.arbitration_id, bytes(m.data)) for m in msgs])
+    return ids, data
+
+
 def run(server, msgs):
-    recs = [pack_fd(m.arbitration_id, bytes(m.data)) for m in msgs]
-    ids, lens, data = records_to_arrays(recs)
-    return [(c, d) for c, d, _ramp in server.handle(ids, data)]
+    return [(c, d) for c, d, _ramp in server.handle(*arrays(msgs))]
 
 
 def decode_all(out):
@@ -204,3 +208,135 @@ def test_plant_a_max_outside_the_schema_limit_is_a_clear_error(a_max, capsys):
 
     assert main(["plant", "--a-max", a_max, "--bus", "nosuchcan9"]) == 2
     assert f"--a-max: {a_max} is not a finite number in [1, {A_MAX_LIMIT_V}]" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ segment limits (issue 10)
+@pytest.mark.parametrize("nframes", [1, 8])  # int path and numpy path
+def test_unsafe_segments_counted_and_limited(nframes):
+    rec, srv = server(16, max_slew=1000.0)
+    lay = P.fast("DriveSegments")
+    over = round(1 / AFRAC_SCALE) + 10
+    recs = []
+    for k in range(nframes):
+        recs.append(pack_fd(P.frame_id("DriveSegments", 0),  # safe
+                            lay.pack({"Count": 2, "Seq": k, "Slew": 1000}, [(k, 0, 1000), (k, 1, 0)])))
+        recs.append(pack_fd(P.frame_id("DriveSegments", 0),  # voltage beyond A_max + a bad channel
+                            lay.pack({"Count": 3, "Seq": k, "Slew": 100}, [(k, 0, over), (20, 0, 5), (k, 1, 0)])))
+        recs.append(pack_fd(P.frame_id("DriveSegments", 0),  # slew 0 and beyond the limit
+                            lay.pack({"Count": 1, "Seq": k, "Slew": 0 if k % 2 else 5000}, [(k, 1, 1000)])))
+    out = srv.handle(*records_to_arrays(recs)[::2])
+    st = srv.stats
+    assert st.unsafe_segments == 3 * nframes
+    assert st.voltages_clipped == nframes and st.segments_bad == nframes and st.slews_clipped == nframes
+    assert max(v for b in rec.batches for _c, v in b) <= A_MAX
+    # the unsafe slews ramp at the limit: 1000 raw of 2^19 of 400 V at 1000 V/ms
+    ramps = [r for _c, _d, r in out]
+    assert ramps[-1] == pytest.approx(abs(1000 * AFRAC_SCALE * A_MAX) / 1000 / 1000)
+
+
+def test_max_slew_must_be_positive():
+    with pytest.raises(ValueError, match="max_slew"):
+        server(4, max_slew=0.0)
+
+
+# ------------------------------------------------------------------ the timed (coupled) plant
+def real_plant(channels, coupling, rows, cols, noise=0.0):
+    from remnant import _sim
+
+    return _sim.BatchPlant(channels=channels, weights=_sim.weights_uniform(200), a_max=A_MAX,
+                           coupling=coupling, rows=rows, cols=cols, noise_sigma=noise)
+
+
+def timed_server(coupling=0.1, channels=16, rows=4, cols=4, **kw):
+    plant = real_plant(channels, coupling, rows, cols)
+    return plant, PlantServer(plant, nodes=[0], channels_per_node=channels, a_max=A_MAX, proto=P,
+                              timed=True, **kw)
+
+
+def test_timed_answers_after_the_ramp_with_the_plant_at_that_time():
+    from remnant import _sim
+
+    plant, srv = timed_server()
+    out = srv.handle(*arrays([drive_frame(0, 3, [(5, 0, -400.0), (5, 0, 0.0), (5, 0, 200.0), (5, 1, 0.0)])]),
+                     t=10.0)
+    assert len(out) == 1
+    can_id, pending, ramp = out[0]
+    assert ramp == pytest.approx((400 + 400 + 200 + 200) / 100 / 1000)  # the 4 ramps in sequence
+    assert plant.pending  # nothing measured before its time
+    d = P.decode(can_id, srv.answer(pending))
+    assert d.signals["Seq"] == 3 and not plant.pending
+    slot = P.slots_of("Measurements", d.signals)[0]
+    ref = _sim.FastPreisach(_sim.weights_uniform(200), A_MAX)
+    for v in (-400.0, 0.0, 200.0, 0.0):
+        ref.apply(v)
+    assert slot["Channel"] == 5 and slot["Remnant"] == pytest.approx(ref.output, abs=REMNANT_SCALE)
+    # the neighbours saw c x the drive: their truth moved, the far channel's did not
+    truth = srv.truth()[0]
+    assert truth[4] != truth[0] and truth[15] == truth[0]
+
+
+def test_timed_overlap_of_frames_counts():
+    """Channel 5 pulses to 300 V; its neighbour 6 pulses to 300 V at the same time (u_5 peaks at
+    300 + c 300) or once 5 is back at 0 V (a minor loop 0 -> c 300 -> 0 that wiping-out erases):
+    the truth of channel 5 differs. Batches of frames would not tell the two apart."""
+    truths = []
+    for gap in (0.0, 1.0):
+        plant, srv = timed_server(coupling=0.2)
+        srv.handle(*arrays([drive_frame(0, 1, [(5, 0, 300.0), (5, 1, 0.0)])]), t=0.0)
+        srv.handle(*arrays([drive_frame(0, 2, [(6, 0, 300.0), (6, 1, 0.0)])]), t=gap)
+        truths.append(srv.truth(settled=True)[0][5])
+    assert truths[0] > truths[1]
+
+
+def test_park_ramps_a_node_to_zero_volts():
+    plant, srv = timed_server()
+    srv.handle(*arrays([drive_frame(0, 1, [(c, 0, 200.0) for c in range(4)])]), t=0.0)
+    assert srv.park(0, 100.0, t=1.0) == 4 and srv.park(0, 100.0, t=1.0) == 0
+    srv.truth(settled=True)
+    np.testing.assert_array_equal(plant.voltages()[:4], 0.0)
+    assert srv.stats.watchdog_channels == 4
+
+
+def test_watchdog_trips_once_per_silence_and_only_for_heard_nodes():
+    from remnant.plant_watchdog import Watchdog
+
+    wd = Watchdog([0, 1], 0.5)
+    assert wd.silent(100.0) == []  # nobody heard yet
+    wd.heard(0, 1.0)
+    wd.heard(7, 1.0)  # not served
+    assert wd.next_check(1.0) == pytest.approx(1.5)
+    assert wd.silent(1.4) == []
+    assert [n for n, _ in wd.silent(1.6)] == [0] and wd.silent(2.0) == [] and wd.trips == 1
+    wd.heard(0, 3.0)
+    assert [n for n, _ in wd.silent(3.5)] == [0] and wd.trips == 2
+    assert not Watchdog([0], 0.0).enabled and Watchdog([0], 0.0).silent(1e9) == []
+
+
+def test_truth_csv_round_trip_and_atomic(tmp_path):
+    from remnant.plant_truth import read_truth_csv, write_truth_csv
+
+    path = tmp_path / "truth.csv"
+    truth = np.array([[0.1, -0.25, 1e-9], [0.5, 0.0, -1.0]])
+    write_truth_csv(str(path), [2, 5], truth)
+    back = read_truth_csv(str(path))
+    assert back[(5, 2)] == -1.0 and back[(2, 1)] == -0.25 and len(back) == 6
+    assert [p.name for p in tmp_path.iterdir()] == ["truth.csv"]  # no temporary left
+    path.write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="not a plant truth file"):
+        read_truth_csv(str(path))
+    path.write_text("node,channel,true_remnant\n0,x,0.1\n")
+    with pytest.raises(ValueError, match=":2: expected"):
+        read_truth_csv(str(path))
+
+
+@pytest.mark.parametrize("argv,msg", [
+    (["--watchdog-ms", "-1"], "--watchdog-ms"), (["--watchdog-ms", "nan"], "--watchdog-ms"),
+    (["--max-slew", "0"], "--max-slew"), (["--watchdog-slew", "1e9"], "--watchdog-slew"),
+    (["--truth-out", "-"], "not stdout"), (["--lcm-url", "nope"], "not an LCM URL"),
+])
+def test_plant_bad_options_are_usage_errors(argv, msg, capsys):
+    from remnant.cli import main
+
+    assert main(["plant", "--bus", "nosuchcan9", *argv]) == 2
+    err = capsys.readouterr().err
+    assert msg in err and err.count("\n") == 1

@@ -5,16 +5,22 @@
     remnant plant --bus vcan0 --unpaced
 
 Prints ``remnant plant ready`` once it listens; SIGTERM / SIGINT stop it with a summary (JSON
-with --summary-json PATH).
+with --summary-json PATH: ``unsafe_segments`` (goal 0), ``watchdog_trips``, ``bus_down_events``
+among the counters). ``--truth-out FILE`` writes every channel's true remnant
+(``node,channel,true_remnant``, FS; :mod:`remnant.plant_truth`) at exit, once every received
+ramp has ended, and on SIGUSR1 (the truth at that moment); ``--lcm-url`` publishes it as
+``plant_truth_t`` on REMNANT_TRUTH after each second with segments and at exit.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 
-from remnant.argtypes import duration, float_in, input_file, int_in, interface_name, output_file
+from remnant.argtypes import duration, float_in, input_file, int_in, interface_name, lcm_url, output_file
 from remnant.cli import CliError
 from remnant.commands._types import CHANNELS_MAX, LEVELS_MAX, a_max_volts, channels_count, int_list, levels, node_list
+from remnant.plant_limits import DEFAULT_MAX_SLEW
 from remnant.wire import A_MAX_LIMIT_V, MAX_NODES
 
 NAME = "plant"
@@ -58,8 +64,31 @@ def add_arguments(p):
     p.add_argument("--no-ramp-delay", action="store_true",
                    help="answer measurements at once instead of after the segment's ramp (|dV|/slew)")
     p.add_argument("--duration", type=duration, default=0.0, help="stop after S seconds (0: never)")
-    p.add_argument("--stats-interval", type=duration, default=0.0, help="print stats every S s")
+    p.add_argument("--stats-interval", type=duration, default=0.0,
+                   help="print a stats line (frames, segments, bus load %%, us/frame, unsafe segments) "
+                        "on stderr every S seconds (0: never)")
     p.add_argument("--summary-json", type=output_file, help="write the summary as JSON to this file at exit")
+    p.add_argument("--truth-out", type=truth_file, metavar="FILE",
+                   help="CSV node,channel,true_remnant (FS) of every channel, written atomically at "
+                        "exit (after the last ramp) and on SIGUSR1")
+    p.add_argument("--lcm-url", type=lcm_url, metavar="URL",
+                   help="publish the truth (plant_truth_t on REMNANT_TRUTH) on this LCM URL after each "
+                        "second with segments and at exit, e.g. udpm://239.255.76.67:7667?ttl=0")
+    p.add_argument("--watchdog-ms", type=float_in(0.0, 3.6e6), default=500.0, metavar="MS",
+                   help="amplifier watchdog: ramp a node's channels to 0 V when it sent no drive and no "
+                        "heartbeat for MS milliseconds, 0..3.6e6 (500; 0 = off)")
+    p.add_argument("--watchdog-slew", type=float_in(1.0, 65535.0), default=100.0, metavar="V_PER_MS",
+                   help="ramp rate of the watchdog's ramps to 0 V in V/ms, 1..65535 (100)")
+    p.add_argument("--max-slew", type=float_in(1.0, 65535.0), default=DEFAULT_MAX_SLEW, metavar="V_PER_MS",
+                   help=f"amplifier slew limit in V/ms, 1..65535 ({DEFAULT_MAX_SLEW:g}): a frame with slew 0 "
+                        "or above it is unsafe (counted, ramped at the limit)")
+
+
+def truth_file(text: str) -> str:
+    """--truth-out: a file (not stdout: it is replaced atomically)."""
+    if text == "-":
+        raise argparse.ArgumentTypeError("the truth is a file, not stdout (-)")
+    return output_file(text)
 
 
 def run(args):
@@ -88,12 +117,22 @@ def run(args):
         raise CliError(f"bad plant configuration: {exc}") from None
     proto = protocol()
     lost = set(args.sensor_lost)
+    publish = None
+    if args.lcm_url:
+        from remnant.plant_truth import TruthPublisher
+        from remnant.telemetry.publisher import Publisher, open_lcm
+
+        publish = TruthPublisher(Publisher(open_lcm(args.lcm_url), args.lcm_url))
+    # coupling: ramps in time (BatchPlant.schedule); without it the batches are exact and faster
     server = PlantServer(plant, nodes=nodes, channels_per_node=args.channels_per_node,
-                         a_max=args.a_max, proto=proto, sensor_lost=lost)
+                         a_max=args.a_max, proto=proto, sensor_lost=lost, timed=args.coupling != 0,
+                         max_slew=args.max_slew)
     bus = open_bus(args.bus, can_filters=plant_filters(proto, nodes), rcvbuf=4 << 20)
     clock = BusClock(args.bitrate, args.data_bitrate, paced=not args.unpaced)
     node = PlantNode(bus, server, clock, channel_name=args.bus, stats_interval=args.stats_interval,
-                     ramp_delay=not args.no_ramp_delay, account_all=not args.no_account_all)
+                     ramp_delay=not args.no_ramp_delay, account_all=not args.no_account_all,
+                     watchdog_s=args.watchdog_ms / 1000.0, watchdog_slew=args.watchdog_slew,
+                     truth_out=args.truth_out, truth_publish=publish)
     node.install_signal_handlers()
     pace = "unpaced" if args.unpaced else f"paced {args.bitrate / 1e6:g}/{args.data_bitrate / 1e6:g} Mbit/s"
     print(f"remnant plant ready: {args.bus}, nodes {','.join(map(str, nodes))} x "
