@@ -18,13 +18,13 @@ int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t
 
 size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap)
 {
-    const uint32_t bases[3] = {RM_WIRE_NODE_COMMAND_BASE, RM_WIRE_SET_TARGETS_BASE,
-                               RM_WIRE_MEASUREMENTS_BASE};
+    const uint32_t bases[4] = {RM_WIRE_NODE_COMMAND_BASE, RM_WIRE_SET_TARGETS_BASE,
+                               RM_WIRE_MEASUREMENTS_BASE, RM_WIRE_HEARTBEAT_BASE};
     size_t n = 0;
     if (g == NULL || ids == NULL) {
         return 0;
     }
-    for (; n < 3U && n < cap; n++) {
+    for (; n < 4U && n < cap; n++) {
         ids[n] = rm_can_id(bases[n], g->node);
     }
     return n;
@@ -40,6 +40,11 @@ void rm_can_clock(rm_can_glue_t *g, uint32_t now_us)
     }
 }
 
+int rm_can_duplicate(const rm_can_glue_t *g)
+{
+    return g != NULL && g->dup_on && (uint32_t)(g->last_now - g->dup_seen) < RM_CAN_DUPLICATE_HOLD_US;
+}
+
 void rm_can_get_counters(const rm_can_glue_t *g, rm_can_counters_t *out)
 {
     if (g != NULL && out != NULL) {
@@ -53,6 +58,15 @@ void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n)
         return;
     }
     g->count.dropped = (UINT32_MAX - g->count.dropped < n) ? UINT32_MAX : g->count.dropped + n;
+}
+
+void rm_can_note_rx_dropped(rm_can_glue_t *g, uint32_t n)
+{
+    if (g == NULL || n == 0U) {
+        return;
+    }
+    rm_can_note_dropped(g, n);
+    (void)rm_can_q_error(g, -RM_CAN_ERR_RX_OVERFLOW, RM_WIRE_CHANNEL_NONE, n);
 }
 
 int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us)

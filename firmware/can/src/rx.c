@@ -54,10 +54,15 @@ static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command
     if (cmd->opcode == RM_WIRE_OPCODE_SET_TARGETS) {
         return -RM_ERR_BAD_OPCODE; /* reserved for the ack of a SetTargets frame */
     }
-    /* after rm_can_shutdown nothing may move the mirror again: only reads and ABORT / STOP */
-    if (g->shutting_down && cmd->opcode != RM_OP_QUERY && cmd->opcode != RM_OP_GET_PARAM &&
-        cmd->opcode != RM_OP_ABORT && cmd->opcode != RM_OP_STOP) {
+    /* after rm_can_shutdown, or while another node has this number, nothing may move the
+     * mirror: only reads and ABORT / STOP */
+    const int safe = cmd->opcode == RM_OP_QUERY || cmd->opcode == RM_OP_GET_PARAM ||
+                     cmd->opcode == RM_OP_ABORT || cmd->opcode == RM_OP_STOP;
+    if (g->shutting_down && !safe) {
         return -RM_ERR_STATE;
+    }
+    if (rm_can_duplicate(g) && !safe) {
+        return -RM_CAN_ERR_DUPLICATE_NODE;
     }
     if (cmd->opcode == RM_OP_GET_PARAM) {
         return rm_core_get_param(core, cmd->param_id, cmd->channel_first, detail);
@@ -140,7 +145,9 @@ static int on_targets(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, ui
         t[k].channel = m.slot[k].channel;
         t[k].target = m.slot[k].target;
     }
-    r = g->shutting_down ? -RM_ERR_STATE : rm_core_set_targets(core, t, m.count);
+    r = g->shutting_down      ? -RM_ERR_STATE
+        : rm_can_duplicate(g) ? -RM_CAN_ERR_DUPLICATE_NODE
+                              : rm_core_set_targets(core, t, m.count);
     if (r != 0) {
         g->count.rx_malformed++;
     }
@@ -201,6 +208,21 @@ static int on_measurements(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint
     return first_err;
 }
 
+/* Another sender uses this node's identifiers: abort everything (safe state), report it, refuse
+ * to drive until RM_CAN_DUPLICATE_HOLD_US after its last heartbeat. */
+static int on_duplicate(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint32_t id)
+{
+    const rm_command_t abort_all = {.opcode = RM_OP_ABORT, .channel_count = 0};
+    if (!rm_can_duplicate(g)) {
+        (void)rm_can_q_error(g, -RM_CAN_ERR_DUPLICATE_NODE, RM_WIRE_CHANNEL_NONE, id);
+        g->count.duplicates++;
+    }
+    g->dup_on = 1U;
+    g->dup_seen = now;
+    (void)rm_core_command(core, &abort_all);
+    return -RM_CAN_ERR_DUPLICATE_NODE;
+}
+
 int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint32_t id,
                         const uint8_t *data, uint8_t len)
 {
@@ -213,6 +235,9 @@ int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint
         return 0;
     }
     switch (rm_can_base(id)) {
+    case RM_WIRE_HEARTBEAT_BASE: /* ours never comes back to us: another node has our number */
+        g->count.rx_frames++;
+        return on_duplicate(g, core, now_us, id);
     case RM_WIRE_NODE_COMMAND_BASE:
         g->count.rx_frames++;
         return on_command(g, core, data, len);

@@ -52,6 +52,8 @@ static int build_heartbeat(rm_can_glue_t *g, const rm_core_t *core, rm_can_frame
     uint8_t state = RM_CAN_NODE_IDLE;
     if (g->shutting_down) {
         state = RM_CAN_NODE_ABORTING;
+    } else if (rm_can_duplicate(g)) {
+        state = RM_CAN_NODE_FAULT;
     } else if (s.active > 0U) {
         state = RM_CAN_NODE_RUNNING;
     } else if (s.faulted > 0U) {

@@ -36,6 +36,7 @@ typedef struct loop {
     int retry_armed;
     int have_pending;
     rm_can_frame_t pending;
+    uint32_t kernel_drops; /* the kernel's drop count last seen (SO_RXQ_OVFL) */
     const rm_loop_app_t *app;
     rm_loop_stats_t *st;
 } loop_t;
@@ -223,7 +224,12 @@ int rm_loop_run(int can_fd, uint32_t tick_us, const rm_loop_app_t *app, rm_loop_
                             stats->rx_deferred++; /* answers first: flush_tx below makes room */
                             break;
                         }
-                        int r = rm_socketcan_recv(l.can, &f);
+                        uint32_t drops = l.kernel_drops;
+                        int r = rm_socketcan_recv(l.can, &f, &drops);
+                        if (drops != l.kernel_drops) {
+                            app->rx_dropped(app->ctx, now, drops - l.kernel_drops);
+                            l.kernel_drops = drops;
+                        }
                         if (r == 0) {
                             break;
                         }

@@ -26,6 +26,8 @@ typedef struct rm_loop_app {
     int (*rx_ready)(void *ctx);
     /* next frame to send: 1 = *out filled, 0 = nothing to send */
     int (*poll_tx)(void *ctx, uint32_t now_us, rm_can_frame_t *out);
+    /* the kernel dropped n received frames (its socket queue was full) */
+    void (*rx_dropped)(void *ctx, uint32_t now_us, uint32_t n);
     /* SIGTERM/SIGINT: start the shutdown (ramp to 0 V) */
     void (*stop)(void *ctx, uint32_t now_us);
     /* after stop: 1 once it is safe to exit (everything at 0 V, nothing left to send) */

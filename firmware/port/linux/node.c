@@ -29,6 +29,13 @@ static int on_poll_tx(void *ctx, uint32_t now_us, rm_can_frame_t *out)
     return rm_can_poll_tx(&n->glue, &n->core, now_us, out);
 }
 
+static void on_rx_dropped(void *ctx, uint32_t now_us, uint32_t n)
+{
+    rm_node_t *node = (rm_node_t *)ctx;
+    (void)now_us;
+    rm_can_note_rx_dropped(&node->glue, n);
+}
+
 static void on_stop(void *ctx, uint32_t now_us)
 {
     rm_node_t *n = (rm_node_t *)ctx;
@@ -50,6 +57,7 @@ rm_loop_app_t rm_node_app(rm_node_t *node)
     app.rx = on_rx;
     app.rx_ready = on_rx_ready;
     app.poll_tx = on_poll_tx;
+    app.rx_dropped = on_rx_dropped;
     app.stop = on_stop;
     app.stopped = on_stopped;
     return app;

@@ -47,6 +47,12 @@ int rm_socketcan_open(const char *bus, const uint32_t *ids, size_t n_ids, char *
         close(fd);
         return fail(msg, msg_size, bus, "CAN FD not supported: ", e);
     }
+    /* the kernel's count of frames dropped from our receive queue comes with every frame */
+    if (setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on) != 0) {
+        int e = errno;
+        close(fd);
+        return fail(msg, msg_size, bus, "SO_RXQ_OVFL: ", e);
+    }
     for (size_t i = 0; i < n_ids; i++) {
         filters[i].can_id = ids[i] & CAN_SFF_MASK;
         filters[i].can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
@@ -94,11 +100,23 @@ int rm_socketcan_send(int fd, const rm_can_frame_t *frame)
     return (size_t)n == size ? 0 : -EIO;
 }
 
-int rm_socketcan_recv(int fd, rm_can_frame_t *frame)
+int rm_socketcan_recv(int fd, rm_can_frame_t *frame, uint32_t *kernel_drops)
 {
     for (;;) {
         struct canfd_frame f;
-        ssize_t n = read(fd, &f, sizeof f);
+        union {
+            char buf[CMSG_SPACE(sizeof(uint32_t))];
+            struct cmsghdr align;
+        } ctl;
+        struct iovec iov = {.iov_base = &f, .iov_len = sizeof f};
+        struct msghdr mh = {.msg_iov = &iov, .msg_iovlen = 1, .msg_control = ctl.buf,
+                            .msg_controllen = sizeof ctl.buf};
+        ssize_t n = recvmsg(fd, &mh, 0);
+        for (struct cmsghdr *c = CMSG_FIRSTHDR(&mh); n >= 0 && c != NULL; c = CMSG_NXTHDR(&mh, c)) {
+            if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL && kernel_drops != NULL) {
+                memcpy(kernel_drops, CMSG_DATA(c), sizeof *kernel_drops);
+            }
+        }
         if (n < 0) {
             if (errno == EINTR) {
                 continue;

@@ -18,7 +18,9 @@ int rm_socketcan_open(const char *bus, const uint32_t *ids, size_t n_ids, char *
 int rm_socketcan_send(int fd, const rm_can_frame_t *frame);
 
 /* Receives one frame. Returns 1 with *frame filled, 0 if nothing is pending, or -errno.
- * Frames that are not 11-bit data frames are skipped. */
-int rm_socketcan_recv(int fd, rm_can_frame_t *frame);
+ * Frames that are not 11-bit data frames are skipped. *kernel_drops (if not NULL) gets the
+ * kernel's running count of frames dropped from this socket's queue (SO_RXQ_OVFL, wraps) when
+ * a frame carries it. */
+int rm_socketcan_recv(int fd, rm_can_frame_t *frame, uint32_t *kernel_drops);
 
 #endif

@@ -319,14 +319,15 @@ static void start_all(fixture_t *x, int32_t target)
 }
 
 /* ---------------------------------------------------------------- set-up, identifiers */
-static void test_rx_ids_are_the_nodes_three_inputs(void **state)
+static void test_rx_ids_are_the_nodes_inputs(void **state)
 {
     fixture_t *x = *state;
-    uint32_t ids[4] = {0};
-    assert_int_equal(rm_can_rx_ids(&x->glue, ids, 4), 3);
+    uint32_t ids[5] = {0};
+    assert_int_equal(rm_can_rx_ids(&x->glue, ids, 5), 4);
     assert_int_equal(ids[0], RM_WIRE_NODE_COMMAND_BASE + NODE);
     assert_int_equal(ids[1], RM_WIRE_SET_TARGETS_BASE + NODE);
     assert_int_equal(ids[2], RM_WIRE_MEASUREMENTS_BASE + NODE);
+    assert_int_equal(ids[3], RM_WIRE_HEARTBEAT_BASE + NODE); /* a duplicate's */
     assert_int_equal(rm_can_rx_ids(&x->glue, ids, 1), 1);
 }
 
@@ -366,6 +367,57 @@ static void test_heartbeat_every_100ms_no_burst(void **state)
     x->now += 10U * RM_CAN_HEARTBEAT_US; /* a long gap: one heartbeat, not ten */
     assert_int_equal(drain(x), 1);
     assert_int_equal(drain(x), 0);
+}
+
+/* a heartbeat with our identifier from someone else: abort, report once, refuse to drive while
+ * it is heard, drive again RM_CAN_DUPLICATE_HOLD_US after its last one */
+static void test_duplicate_node_refuses_to_drive(void **state)
+{
+    fixture_t *x = *state;
+    uint8_t hb[RM_WIRE_HEARTBEAT_LENGTH] = {0};
+    start_all(x, RM_Y_MICRO(100000));
+    run(x, 5);
+    assert_int_equal(rx(x, RM_WIRE_HEARTBEAT_BASE, hb, sizeof hb), -RM_CAN_ERR_DUPLICATE_NODE);
+    assert_int_equal(rm_can_duplicate(&x->glue), 1);
+    drain(x);
+    assert_int_equal(count_of(x, RM_WIRE_NODE_ERROR_BASE), 1);
+    assert_int_equal(error_at(x, 0).code, RM_WIRE_ERROR_DUPLICATE_NODE);
+    assert_int_equal(error_at(x, 0).detail, RM_WIRE_HEARTBEAT_BASE + NODE);
+    run(x, 50);
+    for (uint16_t c = 0; c < CHANNELS; c++) {
+        assert_int_equal(x->glue.v_last[c], 0); /* everything ramped to 0 V */
+        assert_false(channel(x, c).state >= RM_STATE_RESET && channel(x, c).state <= RM_STATE_UPDATE);
+    }
+    assert_int_equal(rx(x, RM_WIRE_HEARTBEAT_BASE, hb, sizeof hb), -RM_CAN_ERR_DUPLICATE_NODE);
+    drain(x);
+    assert_int_equal(count_of(x, RM_WIRE_NODE_ERROR_BASE), 0); /* reported once */
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 9}), -RM_CAN_ERR_DUPLICATE_NODE);
+    expect_single_ack(x, 9, RM_OP_START, RM_WIRE_ERROR_DUPLICATE_NODE, 0);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_QUERY, .seq = 10}), 0);
+    x->now += RM_CAN_HEARTBEAT_US;
+    drain(x);
+    assert_int_equal(heartbeat_at(x, 0).state, RM_WIRE_NODE_STATE_FAULT);
+    x->now += RM_CAN_DUPLICATE_HOLD_US;
+    drain(x);
+    assert_int_equal(rm_can_duplicate(&x->glue), 0);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 11}), 0);
+    assert_int_equal(counters(x).duplicates, 1);
+}
+
+/* frames the kernel dropped: counted into the heartbeat, one RX_OVERFLOW NodeError */
+static void test_rx_dropped_counted_and_reported(void **state)
+{
+    fixture_t *x = *state;
+    drain(x);
+    rm_can_note_rx_dropped(&x->glue, 12700);
+    rm_can_note_rx_dropped(&x->glue, 0);
+    drain(x);
+    assert_int_equal(count_of(x, RM_WIRE_NODE_ERROR_BASE), 1);
+    assert_int_equal(error_at(x, 0).code, RM_WIRE_ERROR_RX_OVERFLOW);
+    assert_int_equal(error_at(x, 0).detail, 12700);
+    x->now += RM_CAN_HEARTBEAT_US;
+    drain(x);
+    assert_int_equal(heartbeat_at(x, 0).frames_dropped, 12700);
 }
 
 static void test_uptime_across_clock_wrap(void **state)
@@ -629,7 +681,7 @@ static void test_other_nodes_and_messages_ignored(void **state)
     assert_int_equal(rm_wire_node_command_pack(d, sizeof d, &c), RM_WIRE_NODE_COMMAND_LENGTH);
     drain(x);
     const uint32_t ids[5] = {RM_WIRE_NODE_COMMAND_BASE + NODE + 1U, RM_WIRE_NODE_COMMAND_BASE,
-                             RM_WIRE_COMMAND_ACK_BASE + NODE, RM_WIRE_HEARTBEAT_BASE + NODE,
+                             RM_WIRE_COMMAND_ACK_BASE + NODE, RM_WIRE_HEARTBEAT_BASE + NODE + 1U,
                              0x1000U + RM_WIRE_NODE_COMMAND_BASE + NODE /* not 11-bit */};
     for (size_t i = 0; i < 5; i++) {
         assert_int_equal(rm_can_handle_frame(&x->glue, &x->core, x->now, ids[i], d, 12), 0);
@@ -1257,7 +1309,7 @@ static void test_random_frames_one_ack_each(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        T(test_rx_ids_are_the_nodes_three_inputs),
+        T(test_rx_ids_are_the_nodes_inputs),
         T(test_init_rejects_bad_arguments),
         T(test_first_heartbeat_at_once),
         T(test_heartbeat_every_100ms_no_burst),
@@ -1299,6 +1351,8 @@ int main(void)
         T(test_segment_for_missing_channel_never_sent),
         T(test_drive_frames_full_measures_grouped),
         T(test_forged_measurements_never_iterate),
+        T(test_duplicate_node_refuses_to_drive),
+        T(test_rx_dropped_counted_and_reported),
         T(test_fault_cause_start_refused_clear),
         T(test_measurements_stop_reported),
         T(test_tx_overflow_counted_and_reported),

@@ -93,6 +93,9 @@ enum {
 };
 
 #define RM_CAN_MEAS_ASKED 0x100U /* meas_seq: a measurement is awaited */
+#ifndef RM_CAN_DUPLICATE_HOLD_US
+#define RM_CAN_DUPLICATE_HOLD_US 3000000U /* refuse to drive this long after a duplicate's heartbeat */
+#endif
 
 /* Heartbeat.State (tied to RM_WIRE_NODE_STATE_* in src/tx.c) */
 enum { RM_CAN_NODE_IDLE = 0, RM_CAN_NODE_RUNNING = 1, RM_CAN_NODE_ABORTING = 2, RM_CAN_NODE_FAULT = 3 };
@@ -106,6 +109,7 @@ typedef struct rm_can_counters {
     uint32_t dropped;         /* ack/error frames lost to a full queue + drops the port reported */
     uint32_t rx_unexpected;   /* measurements no channel asked for (never acted on) */
     uint32_t rx_stale;        /* measurements whose Seq is not the drive frame that asked for them */
+    uint32_t duplicates;      /* times another sender was seen using this node's number */
 } rm_can_counters_t;
 
 /* A wait for a fuller frame: since when (valid while on). */
@@ -141,6 +145,8 @@ typedef struct rm_can_glue {
     uint16_t meas_seq[RM_MAX_CHANNELS]; /* RM_CAN_MEAS_ASKED | Seq of the drive frame that carried the
                                          * channel's measured segment, 0 when none is awaited */
     uint32_t faults_seen;         /* rm_core_faults().count already reported */
+    uint32_t dup_seen;            /* last heartbeat with our identifier from another sender */
+    uint8_t dup_on;               /* dup_seen is valid */
     uint32_t stops_seen;          /* rm_core_faults().stops already reported */
     rm_can_counters_t count;
 } rm_can_glue_t;
@@ -150,7 +156,8 @@ typedef struct rm_can_glue {
 int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t now_us);
 
 /* The identifiers this node receives (for hardware / kernel filters): writes up to cap ids
- * (NodeCommand, SetTargets, Measurements of this node) and returns how many (3). */
+ * (NodeCommand, SetTargets, Measurements and Heartbeat of this node: its own heartbeat from
+ * another sender means a duplicate node number) and returns how many (4). */
 size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap);
 
 /* One received frame (any id: frames not addressed to this node are ignored, returning 0).
@@ -168,11 +175,21 @@ int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_fr
  * reported (TX_OVERFLOW NodeError, Heartbeat.FramesDropped). */
 int rm_can_rx_ready(const rm_can_glue_t *g);
 
+/* 1 while another node with this node's number was heard within RM_CAN_DUPLICATE_HOLD_US: every
+ * channel was aborted on the first of its heartbeats (DUPLICATE_NODE NodeError, Detail = the
+ * identifier), commands that move the mirror and SetTargets are refused with DUPLICATE_NODE,
+ * the heartbeat reports FAULT. */
+int rm_can_duplicate(const rm_can_glue_t *g);
+
 /* The glue's counters (a copy), e.g. for a port's diagnostics. */
 void rm_can_get_counters(const rm_can_glue_t *g, rm_can_counters_t *out);
 
 /* The port could not send n frames it had taken (counted into Heartbeat.FramesDropped). */
 void rm_can_note_dropped(rm_can_glue_t *g, uint32_t n);
+
+/* The port's receiver lost n frames (kernel / controller queue full): counted into
+ * Heartbeat.FramesDropped and reported by an RX_OVERFLOW NodeError (Detail = n). */
+void rm_can_note_rx_dropped(rm_can_glue_t *g, uint32_t n);
 
 /* Begin the shutdown: ABORT every channel (ramp to 0 V); the heartbeat reports ABORTING. */
 int rm_can_shutdown(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us);
