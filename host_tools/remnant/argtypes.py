@@ -79,6 +79,15 @@ def interface_name(text: str) -> str:
     return text
 
 
+def lcm_url(text: str) -> str:
+    """An LCM provider URL, ``PROVIDER://ADDRESS[?options]`` (e.g. ``udpm://239.255.76.67:7667?ttl=0``)."""
+    provider, sep, rest = text.partition("://")
+    if not sep or not provider.isalpha() or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not an LCM URL (PROVIDER://ADDRESS, "
+                                         "e.g. udpm://239.255.76.67:7667?ttl=0)")
+    return text
+
+
 def _writable_dir(d: Path, what: str) -> None:
     """``d`` exists (or can be created: its nearest existing ancestor is a writable directory)."""
     probe = d

@@ -50,8 +50,17 @@ class Parser(argparse.ArgumentParser):
         raise CliError(f"{message} (see {self.prog} --help)")
 
 
+def version() -> str:
+    from remnant import __version__
+    from remnant.wire import PROTOCOL_VERSION
+
+    return f"remnant {__version__} (CAN protocol {PROTOCOL_VERSION})"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="remnant", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=version(),
+                        help="print the version of remnant and of its CAN protocol, and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in command_modules():
         mod = importlib.import_module(f"remnant.commands.{name}")
@@ -64,7 +73,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
     try:  # argtypes raise CliFailure (a file the system refuses) from inside parse_args
+        if argv[:1] == ["node"]:  # every argument is the node's, even --help / --version
+            from remnant.commands.node import exec_node
+
+            exec_node(argv[1:])
         args = build_parser().parse_args(argv)
         return int(args._run(args) or 0)
     except CliError as exc:

@@ -8,6 +8,7 @@ from remnant import params
 from remnant.cli import CliError
 from remnant.commands._operator import add_bus_args, channel_range, connect
 from remnant.commands._types import channel_number
+from remnant.wire import Error
 
 NAME = "get"
 HELP = "read parameters of a node or channel back (GET_PARAM), with their units"
@@ -27,6 +28,8 @@ def add_arguments(p):
 def run(args):
     import json
 
+    from remnant.can.client import Rejected
+
     if not args.param and not args.all:
         raise CliError("nothing to get: give --param NAME or --all")
     wanted = [params.lookup(n) for n in (params.names() if args.all else args.param)]
@@ -34,13 +37,21 @@ def run(args):
     with connect(args) as c:
         rows = []
         for p in wanted:
-            raw = c.get_param_raw(args.node, p.name, channel)
+            try:
+                raw = c.get_param_raw(args.node, p.name, channel)
+            except Rejected as exc:
+                # --all on a node built before a parameter: say so for that one, go on
+                if not (args.all and exc.result == Error.BAD_PARAM):
+                    raise
+                raw = None
             rows.append({"node": args.node, "channel": channel if p.scope == "channel" else None,
-                         "name": p.name, "value": p.to_physical(raw), "unit": p.unit, "raw": raw})
+                         "name": p.name, "value": None if raw is None else p.to_physical(raw),
+                         "unit": p.unit, "raw": raw})
     for p, r in zip(wanted, rows):
         if args.json:
             print(json.dumps(r))
         else:
             where = f"channel {channel}" if r["channel"] is not None else "node"
-            print(f"{p.name:<12} {params.show(p, r['raw']):<22} ({where})")
+            shown = "(not on this node)" if r["raw"] is None else params.show(p, r["raw"])
+            print(f"{p.name:<16} {shown:<22} ({where})")
     return 0
