@@ -115,7 +115,7 @@ void bind_laws(nb::module_ &m) {
             "__init__",
             [](LawConfig *self, LawKind kind, double tol, double reengage, int max_iter, double a_max,
                double lambda, double a0, double a1, double noise_floor, double a_resolution,
-               double slope_min, int reset_sign, bool keep_running) {
+               double slope_min, int reset_sign, bool keep_running, int fallback) {
                 new (self) LawConfig();
                 self->kind = kind;
                 self->tol = tol;
@@ -130,11 +130,12 @@ void bind_laws(nb::module_ &m) {
                 self->slope_min = slope_min;
                 self->reset_sign = reset_sign;
                 self->keep_running = keep_running;
+                self->fallback = fallback;
             },
             nb::kw_only(), "kind"_a = LawKind::SAFE_SECANT, "tol"_a = 1e-3, "reengage"_a = 0.0,
             "max_iter"_a = 100, "a_max"_a = 400.0, "lambda_"_a = 0.0, "a0"_a = 50.0, "a1"_a = 100.0,
             "noise_floor"_a = 0.0, "a_resolution"_a = 1e-3, "slope_min"_a = 1e-12, "reset_sign"_a = 0,
-            "keep_running"_a = false)
+            "keep_running"_a = false, "fallback"_a = 0)
         .def_rw("kind", &LawConfig::kind)
         .def_rw("tol", &LawConfig::tol)
         .def_rw("reengage", &LawConfig::reengage)
@@ -148,6 +149,7 @@ void bind_laws(nb::module_ &m) {
         .def_rw("slope_min", &LawConfig::slope_min)
         .def_rw("reset_sign", &LawConfig::reset_sign)
         .def_rw("keep_running", &LawConfig::keep_running)
+        .def_rw("fallback", &LawConfig::fallback)
         .def("reengage_band", &LawConfig::reengage_band)
         .def("validate", &LawConfig::validate)
         .def("copy", [](const LawConfig &c) { return LawConfig(c); })
@@ -163,6 +165,8 @@ void bind_laws(nb::module_ &m) {
         .def_ro("step", &Decision::step)
         .def_ro("error", &Decision::error)
         .def_ro("measurements", &Decision::measurements)
+        .def_ro("clamped", &Decision::clamped)
+        .def_ro("iteration", &Decision::iteration)
         .def("__repr__", [](const Decision &d) {
             char buf[256];
             std::snprintf(buf, sizeof buf,
@@ -191,7 +195,8 @@ void bind_laws(nb::module_ &m) {
         .def_prop_ro("measurements", &Law::measurements)
         .def_prop_ro("bracket", [](const Law &l) { return nb::make_tuple(l.bracket_lo(), l.bracket_hi()); })
         .def_prop_ro("best_amplitude", &Law::best_amplitude)
-        .def_prop_ro("best_error", &Law::best_error);
+        .def_prop_ro("best_error", &Law::best_error)
+        .def_prop_ro("clamps", &Law::clamps);
 
     nb::class_<RunResult>(m, "RunResult", "History and outcome of one run (one entry per measurement)")
         .def_prop_ro("A", [](const RunResult &r) { return to_numpy(r.A); }, nb::rv_policy::move)
@@ -212,6 +217,7 @@ void bind_laws(nb::module_ &m) {
         .def_ro("best_error", &RunResult::best_error)
         .def_ro("final_amplitude", &RunResult::final_amplitude)
         .def_ro("max_abs_amplitude", &RunResult::max_abs_amplitude)
+        .def_ro("clamps", &RunResult::clamps)
         .def("__repr__", [](const RunResult &r) {
             char buf[256];
             std::snprintf(buf, sizeof buf,

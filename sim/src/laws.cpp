@@ -42,6 +42,8 @@ Decision Law::decide(Action action, StepKind step, double e) {
     d.step = step;
     d.error = e;
     d.measurements = n_meas_;
+    d.clamped = clamped_;
+    d.iteration = k_;
     return d;
 }
 
@@ -56,8 +58,6 @@ Decision Law::stop(StopReason r, Fault f, double e) {
     }
     return decide(Action::NONE, StepKind::NONE, e);
 }
-
-bool Law::inside(double a) const { return finite(a) && a > lo_ && a < hi_; }
 
 Decision Law::start(double y_d) {
     started_ = true;
@@ -88,8 +88,12 @@ Decision Law::start(double y_d) {
     // Domain of the amplitude on this side: [0, a_max] or [-a_max, 0].
     lo_ = side_ < 0 ? 0.0 : -cfg_.a_max;
     hi_ = side_ < 0 ? cfg_.a_max : 0.0;
-    w_ref_ = hi_ - lo_;
-    stall_ = 0;
+    have_lo_ = have_hi_ = flipped_ = local_ = false;
+    hold_n_ = 0;
+    hold_sum_ = 0.0;
+    clamps_ = 0;
+    clamped_ = false;
+    k_ = 1;
 
     if (cfg_.kind == LawKind::SAFE_SECANT) {
         const double a = model_->rho_inv(y_d, side_);
@@ -115,10 +119,12 @@ Decision Law::update(double y) {
     // the paper laws have no hold monitoring: once converged they ignore further readings
     if (state_ == LawState::HOLD && cfg_.kind != LawKind::SAFE_SECANT) return decide(Action::NONE, StepKind::HOLD, nan);
     if (!finite(y)) return stop(StopReason::FAULT, Fault::BAD_MEASUREMENT, nan);
+    clamped_ = false;
+    y_last_ = y;
     const double e = y - y_d_;
     ++n_meas_;
     ++n_engaged_;
-    if (std::fabs(e) < best_e_) {
+    if (state_ != LawState::HOLD && std::fabs(e) < best_e_) {
         best_e_ = std::fabs(e);
         best_a_ = a_;
     }
@@ -160,114 +166,171 @@ Decision Law::update_paper(double y, double e) {
         return stop(StopReason::FAULT, Fault::BAD_CONFIG, e);
     }
     if (!finite(next)) return stop(StopReason::FAULT, Fault::NOT_FINITE, e);
+    // as the firmware: clamped to the side's domain (within +-a_max), and reported
+    const double c = std::clamp(next, lo_, hi_);
+    if (c != next) {
+        clamped_ = true;
+        ++clamps_;
+        // pinned at the end of the side with the error pointing outwards: UNREACHABLE
+        if (c == a_) return stop(StopReason::UNREACHABLE, Fault::NONE, e);
+    }
     a_prev_ = a_;
     y_prev_ = y;
     have_prev_ = true;
-    a_ = next;
+    a_ = c;
+    ++k_;
     return decide(Action::PULSE, step, e);
 }
 
-// SAFE_SECANT, one measurement (A_k = a_, y_k = y):
-//  1. holding: |e| <= reengage -> keep holding (MEASURE); else re-engage: bracket back to the
-//     whole side, forget the previous point, go on with this measurement as the first point.
-//  2. |e| <= tol -> HOLD (CONVERGED), no pulse.
-//  3. bracket (rho non-decreasing): e < -noise_floor -> lo = max(lo, A_k);
-//     e > +noise_floor -> hi = min(hi, A_k).  (|e| <= noise_floor: the sign is not trusted.)
-//  4. hi - lo <= a_resolution -> UNREACHABLE; measurements since (re)engagement >= max_iter ->
-//     ITERATION_CAP (both park at the best amplitude).
-//  5. next amplitude, the first that lies strictly inside (lo, hi):
-//     a. secant through (A_{k-1}, y_{k-1}), (A_k, y_k), if there is a previous point, the
-//        denominator y_k - y_{k-1} > noise_floor in the monotone direction (same sign as
-//        A_k - A_{k-1}, i.e. a positive secant slope), and the bracket is not stalling
-//        (its width halved within the last 3 bracket updates);
-//     b. model-slope step A_k - e_k / rho'(A_k) (if rho'(A_k) > slope_min);
-//     c. bisection: halfway from A_k to the bracket end the error points to,
-//        (A_k + (e_k < 0 ? hi : lo)) / 2 -- the bisection of the bracket whenever this
-//        measurement moved the other end to A_k. (Not (lo + hi) / 2: under noise a
-//        measurement within the noise floor leaves the bracket wide, and its midpoint may lie
-//        far from an A_k that is already close.)
-//     When stalling, (a) and (b) are skipped and the step is (lo + hi) / 2, so the bracket at
-//     least halves every 4 updates. The amplitude never leaves the side's domain, which lies
-//     within [-a_max, a_max].
+// SAFE_SECANT, one measurement (A_k = a_, y_k = y), as firmware/core/src/law_safe_secant.c and
+// hold.c (docs/control-laws.md):
+//  1. holding: the hold logic (hold_reading) decides to keep holding or to re-engage.
+//  2. |e| <= tol -> HOLD (CONVERGED), no pulse; this reading starts the hold's average.
+//  3. bracket (rho non-decreasing): |e| > noise_floor moves it: e < 0 -> lo = A_k, e > 0 ->
+//     hi = A_k (measured ends).
+//  4. measurements since (re)engagement >= max_iter -> ITERATION_CAP (parks at the best).
+//  5. the step (safe_step).
 Decision Law::update_safe(double y, double e) {
-    const double ae = std::fabs(e);
-    if (state_ == LawState::HOLD) {
-        if (ae <= cfg_.reengage_band()) return decide(Action::MEASURE, StepKind::HOLD, e);
-        // re-engage
-        state_ = LawState::ACTIVE;
-        stop_ = StopReason::NONE;
-        lo_ = side_ < 0 ? 0.0 : -cfg_.a_max;
-        hi_ = side_ < 0 ? cfg_.a_max : 0.0;
-        w_ref_ = hi_ - lo_;
-        stall_ = 0;
-        have_prev_ = false;
-        n_engaged_ = 1;
-    }
-    if (ae <= cfg_.tol) {
+    (void)y;
+    if (state_ == LawState::HOLD) return hold_reading(y, e);
+    if (std::fabs(e) <= cfg_.tol) {
         state_ = LawState::HOLD;
         stop_ = StopReason::CONVERGED;
+        hold_n_ = 1;  // the converging reading is the first of the hold's average
+        hold_sum_ = e;
         return decide(Action::MEASURE, StepKind::HOLD, e);
     }
-    bool moved = false;
-    if (e < -cfg_.noise_floor && a_ > lo_) {
-        lo_ = a_;
-        moved = true;
-    }
-    if (e > cfg_.noise_floor && a_ < hi_) {
-        hi_ = a_;
-        moved = true;
-    }
-    if (hi_ - lo_ <= cfg_.a_resolution) return stop(StopReason::UNREACHABLE, Fault::NONE, e);
-    if (n_engaged_ >= cfg_.max_iter) return stop(StopReason::ITERATION_CAP, Fault::NONE, e);
-    if (moved) {
-        if (hi_ - lo_ <= 0.5 * w_ref_) {
-            w_ref_ = hi_ - lo_;
-            stall_ = 0;
-        } else {
-            ++stall_;
+    if (std::fabs(e) > cfg_.noise_floor) {
+        if (e < 0.0 && a_ >= lo_) {
+            lo_ = a_;
+            have_lo_ = true;
+        } else if (e > 0.0 && a_ <= hi_) {
+            hi_ = a_;
+            have_hi_ = true;
         }
     }
-    const bool stalling = stall_ >= 3;
+    if (n_engaged_ >= cfg_.max_iter) return stop(StopReason::ITERATION_CAP, Fault::NONE, e);
+    return safe_step(e);
+}
 
+// The other reset sign, afresh (a collapsed bracket: the levels of the sides differ).
+void Law::flip_side() {
+    side_ = -side_;
+    dir_ = -static_cast<double>(side_);
+    lo_ = side_ < 0 ? 0.0 : -cfg_.a_max;
+    hi_ = side_ < 0 ? cfg_.a_max : 0.0;
+    have_lo_ = have_hi_ = have_prev_ = local_ = false;
+    flipped_ = true;
+}
+
+//  5. next amplitude inside [lo_ok, hi_ok] (a measured end excluded by a_resolution):
+//     collapsed (lo_ok > hi_ok): against a local end -> that end back to the side's end; else
+//     switch the reset side once (A = rho^-1(y_d) there), then UNREACHABLE;
+//     a. secant through the last two points (positive slope, |dy| > noise_floor) if inside;
+//     b. model-slope step A_k - e_k / rho'(A_k) if inside (fallback 0);
+//     c. halfway from A_k to the bracket end the error points to (the bracket's midpoint when
+//        this measurement moved the other end; near A_k after a re-engagement).
+Decision Law::safe_step(double e) {
+    const double res = cfg_.a_resolution;
+    double lo_ok = lo_ + (have_lo_ ? res : 0.0);
+    double hi_ok = hi_ - (have_hi_ ? res : 0.0);
+    if (lo_ok > hi_ok && local_) {
+        local_ = false;
+        if (!have_lo_) lo_ = side_ < 0 ? 0.0 : -cfg_.a_max;
+        if (!have_hi_) hi_ = side_ < 0 ? cfg_.a_max : 0.0;
+        return safe_step(e);
+    }
+    if (lo_ok > hi_ok) {
+        if (flipped_) return stop(StopReason::UNREACHABLE, Fault::NONE, e);
+        flip_side();
+        const double a = model_->rho_inv(y_d_, side_);
+        if (!finite(a)) return stop(StopReason::FAULT, Fault::NOT_FINITE, e);
+        a_ = std::clamp(a, lo_, hi_);
+        ++k_;
+        return decide(Action::PULSE, StepKind::INITIAL, e);
+    }
+    const double y = y_last_;
     double next = std::numeric_limits<double>::quiet_NaN();
     StepKind step = StepKind::BISECTION;
-    if (!stalling && have_prev_) {
+    const auto in = [&](double c) { return finite(c) && c >= lo_ok && c <= hi_ok; };
+    if (have_prev_ && a_ != a_prev_) {
         const double da = a_ - a_prev_;
         const double dy = y - y_prev_;
-        // positive slope, denominator above the noise floor (and non-zero)
-        if (da != 0.0 && std::fabs(dy) > cfg_.noise_floor && dy != 0.0 && (dy > 0.0) == (da > 0.0)) {
+        if (std::fabs(dy) > cfg_.noise_floor && (dy > 0.0) == (da > 0.0)) {
             const double c = a_ - da * e / dy;
-            if (inside(c)) {
+            if (in(c)) {
                 next = c;
                 step = StepKind::SECANT;
             }
         }
     }
-    if (!stalling && step == StepKind::BISECTION) {
+    if (step == StepKind::BISECTION && cfg_.fallback == 0) {
         const double s = model_->drho(a_, side_);
         if (s > cfg_.slope_min) {
             const double c = a_ - e / s;
-            if (inside(c)) {
+            if (in(c)) {
                 next = c;
                 step = StepKind::MODEL_SLOPE;
             }
         }
     }
     if (step == StepKind::BISECTION) {
-        if (stalling) {
-            next = 0.5 * (lo_ + hi_);
-            stall_ = 0;  // the forced bisection restarts the count
-        } else {
-            // halfway from A_k to the bracket end the error points to (the bracket's bisection
-            // when this measurement moved that end to A_k)
-            next = 0.5 * (a_ + (e < 0.0 ? hi_ : lo_));
-        }
+        next = 0.5 * (a_ + (e < 0.0 ? hi_ok : lo_ok));
+        if (!in(next)) next = 0.5 * (lo_ok + hi_ok);  // A_k outside (a reading noise contradicted)
     }
     a_prev_ = a_;
     y_prev_ = y;
     have_prev_ = true;
     a_ = next;
+    ++k_;
     return decide(Action::PULSE, step, e);
+}
+
+// A reading while holding after CONVERGED (firmware: rm_law_hold_reading, hold.c).
+Decision Law::hold_reading(double y, double e) {
+    (void)y;
+    const double sigma = cfg_.noise_floor / 3.0;
+    if (std::fabs(e) > cfg_.reengage_band() + 5.0 * sigma) return reengage(e);
+    hold_sum_ += e;
+    ++hold_n_;
+    if (hold_n_ >= 32) {  // the window: old readings fade
+        hold_n_ = 16;
+        hold_sum_ *= 0.5;
+    }
+    const double n = hold_n_;
+    const double excess = std::fabs(hold_sum_) - n * cfg_.tol;
+    if (excess > 0.0 && excess * excess > 4.0 * sigma * sigma * n) return reengage(hold_sum_ / n);
+    return decide(Action::MEASURE, StepKind::HOLD, e);
+}
+
+// Re-engage from the held amplitude a_ (firmware: rm_law_reengage): k restarts, the held point
+// is the best one, a local bracket a_ +- w, w = 4 |e| / rho'(a_) (a_max / 16 on a flat model),
+// then the step as if e_est had been measured at a_.
+Decision Law::reengage(double e_est) {
+    state_ = LawState::ACTIVE;
+    stop_ = StopReason::NONE;
+    n_engaged_ = 0;  // the re-engaged pulse is the sequence's first (as the firmware's k)
+    k_ = 0;
+    hold_n_ = 0;
+    hold_sum_ = 0.0;
+    best_a_ = a_;
+    best_e_ = std::fabs(e_est);
+    y_last_ = y_d_ + e_est;
+    double w = cfg_.a_max / 16.0;
+    const double s = model_->drho(a_, side_);
+    if (s > cfg_.slope_min) w = std::min(cfg_.a_max, 4.0 * std::fabs(e_est) / s);
+    w = std::max(w, 8.0 * cfg_.a_resolution);
+    const double dlo = side_ < 0 ? 0.0 : -cfg_.a_max, dhi = side_ < 0 ? cfg_.a_max : 0.0;
+    lo_ = std::clamp(a_ - w, dlo, dhi);
+    hi_ = std::clamp(a_ + w, dlo, dhi);
+    have_lo_ = have_hi_ = have_prev_ = flipped_ = false;
+    local_ = true;
+    if (std::fabs(e_est) <= cfg_.tol) {  // (cannot happen: the hold re-engages beyond tol)
+        state_ = LawState::HOLD;
+        stop_ = StopReason::CONVERGED;
+        return decide(Action::MEASURE, StepKind::HOLD, e_est);
+    }
+    return update_safe(y_last_, e_est);
 }
 
 // ---- run ------------------------------------------------------------------------------------
@@ -301,6 +364,7 @@ RunResult run(const LawConfig &cfg, const RemnantModel *model, const MeasureFn &
     }
     if (!r.converged) r.iterations = r.measurements;
     r.fault = law.fault();
+    r.clamps = law.clamps();
     r.final_state = law.state();
     r.stop_reason = law.stop_reason();
     if (r.stop_reason == StopReason::NONE) {

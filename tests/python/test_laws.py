@@ -105,19 +105,21 @@ def test_after_convergence(plant):
     n = law.measurements
     d = law.update(0.3)
     assert d.action == s.Action.NONE and law.measurements == n and law.stop_reason == s.StopReason.CONVERGED
-    law = s.Law(cfg("SAFE_SECANT", tol=1e-3, reengage=3e-3), plant)
+    # noise floor 3e-3 = 3 sigma: sigma 1e-3 (docs/control-laws.md, holding)
+    law = s.Law(cfg("SAFE_SECANT", tol=1e-3, reengage=3e-3, noise_floor=3e-3), plant)
     d = law.start(0.1)
     a_hold = d.amplitude
     while d.action == s.Action.PULSE:
         a_hold = d.amplitude
         d = law.update(plant.remnant(a_hold, -1))
     assert d.state == s.LawState.HOLD and d.action == s.Action.MEASURE
-    d = law.update(0.1 + 2.5e-3)  # inside the re-engage band: keep holding
+    d = law.update(0.1 + 2.5e-3)  # the mean is within the noise of tol: keep holding
     assert d.state == s.LawState.HOLD and d.action == s.Action.MEASURE and d.amplitude == a_hold
-    d = law.update(0.1 + 4e-3)  # outside: re-engage with a step down
+    d = law.update(0.1 + 9e-3)  # beyond reengage + 5 sigma: re-engage at once, a step down
     assert d.state == s.LawState.ACTIVE and d.action == s.Action.PULSE and d.amplitude < a_hold
-    assert d.stop_reason == s.StopReason.NONE
-    assert law.bracket == (0.0, a_hold)  # fresh bracket, narrowed by this reading
+    assert d.stop_reason == s.StopReason.NONE and d.iteration == 1
+    lo, hi = law.bracket  # a local bracket below the held amplitude, not the whole side
+    assert hi == a_hold and 0.0 < lo < a_hold and a_hold - d.amplitude <= a_hold - lo
 
 
 def _reengaged(pulsed: np.ndarray) -> bool:
@@ -156,10 +158,13 @@ def test_plain_secant_misbehaves_under_noise(plant):
         safe = s.run_on_operator(cfg("SAFE_SECANT", keep_running=True, noise_floor=3 * SIGMA), plant, plant,
                                  y_d, SIGMA, seed)
         assert safe.max_abs_amplitude <= A_MAX and abs(safe.final_true_error) < 5 * SIGMA
-        if plain.max_abs_amplitude > A_MAX:
-            out_of_range.append((seed, plain.max_abs_amplitude))
+        assert safe.clamps == 0
+        # it would leave the side: clamped (and counted), never beyond +-A_max nor non-finite
+        assert plain.max_abs_amplitude <= A_MAX and np.all(np.isfinite(plain.A))
+        if plain.clamps > 0:
+            out_of_range.append((seed, plain.clamps))
         far += np.max(np.abs(plain.y_true[20:] - y_d)) > 5 * SIGMA
-    print("plain secant out of +-A_max (seed, max |A|):", out_of_range, "error > 5 sigma after k=20:", far)
+    print("plain secant clamped (seed, clamps):", out_of_range, "error > 5 sigma after k=20:", far)
     assert len(out_of_range) >= 3
     assert far >= 3
 
@@ -192,9 +197,10 @@ def test_mirrored_side_on_a_preisach_operator(plant):
     post = plant.remnant(0.0, -1)
     assert plant.remnant(-A_MAX, 1) == pytest.approx(post, abs=1e-12)
     r = s.run_on_operator(cfg("SAFE_SECANT"), plant, plant, post - 0.01)
-    assert r.reset_sign == 1 and np.all(r.A <= 0.0)
-    assert r.stop_reason == s.StopReason.UNREACHABLE
-    assert r.final_amplitude == -A_MAX
+    assert r.reset_sign == 1 and r.A[0] == -A_MAX  # rho^-1 clamps to the end of the +1 side
+    # collapsed there: the other side once (A >= 0 after the -A_max reset), then UNREACHABLE
+    assert r.stop_reason == s.StopReason.UNREACHABLE and r.measurements == 2
+    assert np.all(np.abs(r.A) <= A_MAX) and r.A[1] >= 0.0
 
 
 def test_unreachable_between_two_levels_of_a_coarse_plant():
@@ -209,15 +215,16 @@ def test_unreachable_between_two_levels_of_a_coarse_plant():
     assert r.stop_reason == s.StopReason.UNREACHABLE, r
     assert r.measurements < 100  # long before the cap
     assert r.best_error == pytest.approx(0.5 * gap[j], rel=1e-9)
-    assert np.all((r.A >= 0) & (r.A <= A_MAX))
+    assert np.all(np.abs(r.A) <= A_MAX)  # (the other reset side is tried once)
     # the laws without a bracket cannot tell: they run into the cap or a fault
     for kind in ("NEWTON", "SECANT"):
         r = s.run_on_operator(cfg(kind, tol=1e-4), p, p, y_d)
-        assert r.stop_reason in (s.StopReason.ITERATION_CAP, s.StopReason.FAULT)
+        assert r.stop_reason in (s.StopReason.ITERATION_CAP, s.StopReason.FAULT, s.StopReason.UNREACHABLE)
         assert not r.converged
-    # a target above the range is UNREACHABLE at A_max
+    # a target above the range is UNREACHABLE, its best amplitude A_max
     r = s.run_on_operator(c, p, p, levels[-1] + 0.05)
-    assert r.stop_reason == s.StopReason.UNREACHABLE and r.final_amplitude == A_MAX
+    assert r.stop_reason == s.StopReason.UNREACHABLE and r.A[0] == A_MAX
+    assert r.best_error == pytest.approx(0.05, rel=1e-9)
 
 
 def test_secant_zero_denominator_is_a_fault_not_a_crash():

@@ -35,15 +35,16 @@
 // both sides span the same range and a target below rho(0, -1) is UNREACHABLE on either side;
 // the mirrored side matters for models whose two sides differ (e.g. a measured or drifted curve).
 //
-// SAFE_SECANT in one paragraph (details at Law::update_safe in laws.cpp): A_1 = rho^-1(y_d)
-// clamped to the side's domain; bracket (lo, hi) = the domain, narrowed by every measurement
-// whose |e| > noise_floor (below target: lo = A_k, above: hi = A_k); next A = the secant step if
-// its slope is positive, its denominator above noise_floor and it lands strictly inside the
-// bracket, else the model-slope step A_k - e_k / rho'(A_k) if inside, else halfway from A_k to
-// the bracket end the error points to; every 4th bracket update without halving forces
-// (lo + hi) / 2. |e| <= tol: HOLD (no pulses, Action::MEASURE); while holding, |e| > reengage
-// restarts from the held amplitude with a fresh bracket. hi - lo <= a_resolution with |e| > tol:
-// UNREACHABLE.
+// SAFE_SECANT and the hold: the same algorithm as the firmware's (firmware/core/src/law_safe_secant.c,
+// hold.c), described once in docs/control-laws.md. A_1 = rho^-1(y_d); a bracket [lo, hi] of
+// measured points (|e| > noise_floor moves it); the secant step if it lands inside, else the
+// model-slope step if inside, else halfway from A_k to the bracket end the error points to; a
+// collapsed bracket switches the reset side once, then UNREACHABLE. Holding (SAFE_SECANT; the
+// firmware holds every law this way, the paper laws here stop at CONVERGED as in the paper's
+// study): readings are averaged; re-engage from the held amplitude
+// when the mean exceeds tol by more than 2 sigma / sqrt(n) (sigma = noise_floor / 3) or one
+// reading leaves reengage_band + 5 sigma; SAFE_SECANT then uses a local bracket around A.
+// All laws: amplitudes clamped to the side's domain (counted in clamps(), Decision::clamped).
 //
 // Convergence test (all laws): |e_k| <= tol. Iterations are counted as MEASUREMENTS: the
 // number of pulses applied and measured, up to and including the first with |e| <= tol
@@ -126,6 +127,8 @@ struct LawConfig {
     double a_resolution = 1e-3; // V; SAFE_SECANT: bracket width below which -> UNREACHABLE
     double slope_min = 1e-12;   // 1/V; model slopes <= slope_min are "not positive"
     int reset_sign = 0;         // 0: from the model (see above), -1 or +1: forced
+    int fallback = 0;           // SAFE_SECANT: 0 model slope then bisection, 1 bisection only
+                                // (the firmware's RM_FALLBACK_*)
     bool keep_running = false;  // run(): go on for max_iter measurements after convergence:
                                 // SAFE_SECANT holds and re-engages, the paper laws (which have
                                 // no hold) keep applying their update formula
@@ -147,6 +150,8 @@ struct Decision {
     StepKind step = StepKind::NONE;
     double error = std::numeric_limits<double>::quiet_NaN();  // e of the measurement just used
     int measurements = 0;  // measurements so far (all, including holds)
+    bool clamped = false;  // the law's amplitude left the side's domain and was clamped to it
+    int iteration = 0;     // the law's k: pulses of this sequence (the firmware's, ChannelStatus)
 };
 
 class Law {
@@ -169,13 +174,17 @@ public:
     double bracket_hi() const { return hi_; }
     double best_amplitude() const { return best_a_; }
     double best_error() const { return best_e_; }
+    int clamps() const { return clamps_; }          // amplitudes clamped to the side's domain
 
 private:
     Decision decide(Action action, StepKind step, double e);
     Decision stop(StopReason r, Fault f, double e);
     Decision update_paper(double y, double e);
     Decision update_safe(double y, double e);
-    bool inside(double a) const;
+    Decision hold_reading(double y, double e);
+    Decision reengage(double e_est);
+    Decision safe_step(double e);
+    void flip_side();
 
     LawConfig cfg_;
     const RemnantModel *model_;
@@ -186,8 +195,15 @@ private:
     bool have_prev_ = false;
     double a_prev_ = 0.0, y_prev_ = 0.0;
     double lo_ = 0.0, hi_ = 0.0;   // SAFE_SECANT bracket; the domain is [lo, hi] at (re)start
-    double w_ref_ = 0.0;           // bracket width at the last halving
-    int stall_ = 0;                // bracket updates since the width last halved
+    bool have_lo_ = false, have_hi_ = false;  // bracket ends that are measured points
+    bool flipped_ = false;         // SAFE_SECANT switched the reset sign once
+    bool local_ = false;           // unmeasured bracket ends are local (re-engaged from a hold)
+    double y_last_ = 0.0;          // the last reading the law used
+    int hold_n_ = 0;               // hold readings averaged (firmware: rm_law_state_t.hold_n)
+    double hold_sum_ = 0.0;
+    int clamps_ = 0;
+    int k_ = 0;                    // the law's k (pulses of this sequence)
+    bool clamped_ = false;
     double best_a_ = 0.0, best_e_ = std::numeric_limits<double>::infinity();
     int n_meas_ = 0;      // all measurements
     int n_engaged_ = 0;   // measurements since start or the last re-engagement
@@ -226,6 +242,7 @@ struct RunResult {
     double best_error = std::numeric_limits<double>::quiet_NaN();        // smallest |e| seen
     double final_amplitude = std::numeric_limits<double>::quiet_NaN();   // last amplitude measured
     double max_abs_amplitude = 0.0;                                      // over all commands
+    int clamps = 0;  // amplitudes the law clamped to the side's domain (Law::clamps)
 };
 
 // Runs one law until it stops (converged, cap, unreachable, fault), or, with cfg.keep_running,
