@@ -39,36 +39,43 @@ void rm_ix_sync(rm_core_t *c, uint16_t i)
 {
     rm_channel_t *ch = &c->ch[i];
     const uint8_t now = membership(c, i);
-    if (now == ch->ix && ch->ix_state == ch->state) {
+    const uint8_t was = ch->ix;
+    if (now == was && ch->ix_state == ch->state) {
         return; /* the common case: nothing the indexes count changed */
     }
-    const uint8_t diff = (uint8_t)(now ^ ch->ix);
+    const uint16_t w = (uint16_t)(i >> 5);
     const uint32_t bit = (uint32_t)1U << (i & 31U);
-    for (uint8_t x = diff; x != 0U; x = (uint8_t)(x & (x - 1U))) {
+    const uint32_t wbit = (uint32_t)1U << w;
+    /* entered: count up, set the bit and its word's summary bit (no test needed) */
+    for (uint8_t x = (uint8_t)(now & ~was); x != 0U; x = (uint8_t)(x & (x - 1U))) {
         const unsigned k = rm_ctz32(x);
-        const unsigned in = (now >> k) & 1U;
-        c->ix_count[k] = (uint16_t)(in ? c->ix_count[k] + 1U : c->ix_count[k] - 1U);
+        c->ix_count[k]++;
         if (k < RM_IX_BITMAPS) {
-            if (in) {
-                c->ix_bm[k][i >> 5] |= bit;
-            } else {
-                c->ix_bm[k][i >> 5] &= ~bit;
-            }
+            c->ix_bm[k][w] |= bit;
+            c->ix_sum[k] |= wbit;
+        } else if (k == RM_IX_DIRTY) {
+            c->ix_sum[k] |= wbit; /* the bit itself: set by the caller */
         }
-        if (k <= RM_IX_DIRTY) { /* the summary bit of the word (dirty: already changed by the caller) */
-            const uint32_t wbit = (uint32_t)1U << (i >> 5);
-            if (rm_ix_bits(c, k)[i >> 5] != 0U) {
-                c->ix_sum[k] |= wbit;
-            } else {
+    }
+    /* left: count down, clear the bit; the summary bit only when its word emptied */
+    for (uint8_t x = (uint8_t)(was & ~now); x != 0U; x = (uint8_t)(x & (x - 1U))) {
+        const unsigned k = rm_ctz32(x);
+        c->ix_count[k]--;
+        if (k < RM_IX_BITMAPS) {
+            const uint32_t left = c->ix_bm[k][w] & ~bit;
+            c->ix_bm[k][w] = left;
+            if (left == 0U) {
                 c->ix_sum[k] &= ~wbit;
             }
+        } else if (k == RM_IX_DIRTY && c->dirty[w] == 0U) {
+            c->ix_sum[k] &= ~wbit; /* the bit itself: cleared by the caller */
         }
-        if (k == RM_IX_AWAIT && in) {
-            /* the earliest time any waiting channel can time out (a lower bound once it leaves) */
-            const uint32_t t = ch->t_due + c->cfg.timeout_us + 1U;
-            if (c->ix_count[k] == 1U || (int32_t)(t - c->ix_timeout_at) < 0) {
-                c->ix_timeout_at = t;
-            }
+    }
+    if ((now & ~was) & (1U << RM_IX_AWAIT)) {
+        /* the earliest time any waiting channel can time out (a lower bound once it leaves) */
+        const uint32_t t = ch->t_due + c->cfg.timeout_us + 1U;
+        if (c->ix_count[RM_IX_AWAIT] == 1U || (int32_t)(t - c->ix_timeout_at) < 0) {
+            c->ix_timeout_at = t;
         }
     }
     ch->ix = now;
