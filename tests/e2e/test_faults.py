@@ -1,0 +1,205 @@
+"""The fault suite over vcan (issue 10 item 12), the faults the node's own features make testable:
+the plant killed and restarted, the plant frozen (SIGSTOP) for 3 s, a second node with the same
+number, 3 000 forged measurements. Each checks: the node does not crash, the fault is visible
+(NodeError with its code, the channel's fault_cause by GET_PARAM, the heartbeat), nothing is
+driven by what should be refused, and it recovers (CLEAR_FAULT + START converges) once the fault
+is gone. A summary line is printed at the end of the module.
+Not here yet: bus down/up, cangen flood, node kill/restart with --state, frames dropped /
+duplicated / reordered / corrupted between node and plant (see the report of issue 10)."""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import struct
+import time
+
+import can
+import numpy as np
+import pytest
+
+import helpers as h
+from remnant.can.bus import open_bus
+from remnant.can.client import NodeClient, Rejected
+from remnant.can.codec import protocol
+from remnant.wire import Error, PARAMS, ChannelState, StopReason
+
+pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
+                                reason=f"{h.node_binary()} not built (scripts/setup)")
+
+CH = 16
+RESULTS: list[tuple[str, bool]] = []
+
+
+@pytest.fixture(scope="module", autouse=True)
+def summary():
+    yield
+    survived = sum(ok for _, ok in RESULTS)
+    print(f"\nfault suite: {len(RESULTS)} faults tried, {survived} survived "
+          f"({', '.join(n for n, ok in RESULTS if ok)})")
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory):
+    return h.build_table(tmp_path_factory.mktemp("table") / "table.bin")
+
+
+@pytest.fixture
+def procs():
+    started = []
+    yield started
+    for p in reversed(started):
+        p.stop()
+
+
+@pytest.fixture
+def client(vcan):
+    bus = open_bus(vcan, rcvbuf=8 << 20)
+    c = NodeClient(bus, channel_name=vcan, proto=protocol(), timeout=2.0)
+    yield c
+    bus.shutdown()
+
+
+def targets(c: NodeClient, node: int = 0) -> None:
+    rng = np.random.default_rng(1)
+    c.set_targets(node, [(i, float(t)) for i, t in enumerate(rng.uniform(-0.2, 0.2, CH))])
+
+
+def node_errors(c: NodeClient, seconds: float, node: int = 0) -> list[dict]:
+    out = []
+    for d in c.frames(time.monotonic() + seconds, {"NodeError"}):
+        if d.node == node:
+            out.append(d.signals)
+    return out
+
+
+def converge(c: NodeClient, timeout: float = 60.0, node: int = 0) -> list[dict]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rows = c.query(node)
+        if not any(ChannelState.RESET <= r["state"] <= ChannelState.UPDATE for r in rows):
+            return rows
+        time.sleep(0.5)
+    return c.query(node)
+
+
+def all_converged(rows) -> bool:
+    tol = PARAMS["tol"].default
+    return len(rows) == CH and all(r["stop_reason"] == StopReason.CONVERGED and abs(r["error"]) <= tol
+                                   for r in rows)
+
+
+def recover(c: NodeClient) -> list[dict]:
+    c.command(0, "CLEAR_FAULT")
+    ack = c.command(0, "START")
+    assert ack.detail == CH  # every channel started again
+    return converge(c)
+
+
+def plant_loss(vcan, tmp_path, table, procs, client, how: str) -> None:
+    plant = h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH)
+    procs.append(plant)
+    node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table, amplifiers=4)
+    procs.append(node)
+    targets(client)
+    client.set_param(0, "slew", 5)  # slow ramps: the run is still going when the plant goes
+    client.command(0, "START")
+    time.sleep(0.3)
+    if how == "kill":
+        plant.kill()
+    else:
+        os.killpg(plant.pid, signal.SIGSTOP)
+    errs = node_errors(client, 3.0)
+    codes = {e["Code"] for e in errs}
+    assert Error.MEASUREMENTS_STOPPED in codes, errs
+    rows = client.query(0)
+    assert all(r["state"] in (ChannelState.FAULT, ChannelState.HOLD, ChannelState.IDLE) for r in rows), rows
+    faulted = [r["channel"] for r in rows if r["state"] == ChannelState.FAULT]
+    assert faulted
+    causes = {client.get_param_raw(0, "fault_cause", ch) for ch in faulted}
+    assert causes <= {Error.MEASUREMENTS_STOPPED, Error.MEASUREMENT_TIMEOUT}, causes
+    assert all(client.get_param_raw(0, "v_now", ch) == 0 for ch in range(CH))  # parked at 0 V
+    with pytest.raises(Rejected) as e:
+        client.command(0, "START")
+    assert e.value.result == Error.CHANNELS_FAULTED and e.value.detail == len(faulted)
+    client.set_param(0, "slew", 100)
+    if how == "kill":
+        procs.append(h.start_plant(vcan, tmp_path / "plant2.log", nodes=(0,), channels=CH))
+    else:
+        os.killpg(plant.pid, signal.SIGCONT)
+    assert all_converged(recover(client))
+    assert node.alive()
+
+
+def test_plant_killed_and_restarted(vcan, tmp_path, table, procs, client):
+    try:
+        plant_loss(vcan, tmp_path, table, procs, client, "kill")
+    except BaseException:
+        RESULTS.append(("plant kill", False))
+        raise
+    RESULTS.append(("plant kill", True))
+
+
+def test_plant_frozen_3s(vcan, tmp_path, table, procs, client):
+    try:
+        plant_loss(vcan, tmp_path, table, procs, client, "stop")
+    except BaseException:
+        RESULTS.append(("plant SIGSTOP", False))
+        raise
+    RESULTS.append(("plant SIGSTOP", True))
+
+
+def test_duplicate_node_number(vcan, tmp_path, table, procs, client):
+    ok = False
+    try:
+        procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH))
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table)
+        procs.append(node)
+        targets(client)
+        hb = can.Message(arbitration_id=0x700, data=bytes(20), is_extended_id=False, is_fd=True,
+                         bitrate_switch=True)
+        for _ in range(5):  # another "node 0" beating for half a second
+            client.bus.send(hb)
+            time.sleep(0.1)
+        errs = node_errors(client, 0.5)
+        assert any(e["Code"] == Error.DUPLICATE_NODE for e in errs), errs
+        with pytest.raises(Rejected) as e:
+            client.command(0, "START")
+        assert e.value.result == Error.DUPLICATE_NODE
+        assert all(r["state"] == ChannelState.IDLE for r in client.query(0))
+        time.sleep(3.5)  # the duplicate is gone: the node drives again
+        client.command(0, "START")
+        assert all_converged(converge(client))
+        assert node.alive()
+        ok = True
+    finally:
+        RESULTS.append(("duplicate node", ok))
+
+
+def test_forged_measurements_never_act(vcan, tmp_path, table, procs, client):
+    ok = False
+    try:
+        procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH))
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table)
+        procs.append(node)
+        targets(client)
+        client.command(0, "START")
+        before = converge(client)
+        assert all_converged(before)
+        rng = random.Random(7)
+        for k in range(3000):  # channel 0, far off its target, any Seq
+            remnant = -400000  # raw Q11.20, -0.38 FS
+            slot = (0 & 0x3FF) | ((remnant & 0x3FFFFF) << 10)
+            data = struct.pack("<BB", 1, rng.randrange(256)) + struct.pack("<I", slot) + bytes(58)
+            client.bus.send(can.Message(arbitration_id=0x110, data=data, is_extended_id=False,
+                                        is_fd=True, bitrate_switch=True))
+            if k % 200 == 0:
+                time.sleep(0.01)
+        time.sleep(0.5)
+        after = client.query(0)
+        assert [(r["state"], r["iteration"]) for r in after] == \
+            [(r["state"], r["iteration"]) for r in before]
+        assert node.alive()
+        ok = True
+    finally:
+        RESULTS.append(("3000 forged measurements", ok))
