@@ -1,8 +1,9 @@
 /* Holding a shape under noise, through the fixed-point core (issue 9 item 3): every law,
  * 100 targets y_d ~ N(0.1, 0.0878) (seeded) on the paper's uniform plant (n = 1000, the model
  * its weights at 64 levels), each converged channel then gets 100 hold readings (noisy: the
- * sensor's sigma; the law's noise floor is 3 sigma, so the hold's sigma is the true one). A
- * re-engaged channel is driven (pulses measured) before the next reading.
+ * sensor's sigma; the law's noise floor is 3 sigma, so the hold's sigma is the true one), each
+ * asked for with rm_core_verify (a measure-only segment at 0 V). A re-engaged channel is driven
+ * (pulses measured) before the next reading.
  * Printed per law and sigma: converged, re-engagements, pulses while holding, max true |e| over
  * every hold reading (the plant's noise-free remnant), the largest move of the true remnant by
  * one pulse while holding. Goals: max true |e| <= 2.5e-3 (sigma 1e-3), <= 1.2e-3 (sigma 1e-4);
@@ -28,6 +29,7 @@ static rm_core_t core;
 static rm_table_t table;
 static rs_plant *plants[BATCH];
 static double y_true_last[BATCH];
+static int moved[BATCH]; /* a segment away from 0 V since the last measured one: a pulse */
 static double targets_y[BATCH];
 
 /* Drive until every channel rests; each measured pulse's true remnant is compared with the
@@ -41,13 +43,16 @@ static int drive(uint32_t *now, hold_stats_t *st, int holding)
         for (int k = 0; k < n; k++) {
             const uint16_t c = segs[k].channel;
             rs_plant_apply(plants[c], ts_v(segs[k].voltage));
+            moved[c] |= segs[k].voltage != 0;
             if (segs[k].measure) {
                 const double yt = rs_plant_output(plants[c]);
-                if (holding) {
+                if (holding && moved[c]) {
                     st->pulses++;
                     const double mv = fabs(yt - y_true_last[c]);
                     if (mv > st->max_move) st->max_move = mv;
                 }
+                if (holding && moved[c] && core.ch[c].ls.k == 1) st->reengaged++; /* its first pulse */
+                moved[c] = 0;
                 y_true_last[c] = yt;
                 int32_t q = ts_qy(rs_plant_measure(plants[c]));
                 if (q <= RM_Y_WIRE_MIN) q = RM_Y_WIRE_MIN + 1;
@@ -104,14 +109,9 @@ static int run(uint8_t law, double sigma, const double *targets, int samples, in
                 if (core.ch[k].state != RM_STATE_HOLD || core.ch[k].stop_reason != RM_STOP_CONVERGED) continue;
                 const double te = fabs(rs_plant_output(plants[k]) - targets_y[k]);
                 if (te > st->max_true_e) st->max_true_e = te;
-                int32_t q = ts_qy(rs_plant_measure(plants[k]));
-                if (q <= RM_Y_WIRE_MIN) q = RM_Y_WIRE_MIN + 1;
-                if (q > RM_Y_WIRE_MAX) q = RM_Y_WIRE_MAX;
-#ifdef RM_HAVE_VERIFY /* issue 10: a HOLD reading is acted on only when asked for */
-                if (rm_core_verify(&core, k, 1) != 0) return -5;
-#endif
-                rm_core_on_measurement(&core, now, k, q);
-                st->reengaged += core.ch[k].state != RM_STATE_HOLD;
+                /* issue 10: a HOLD reading is acted on only when the node asks: a verify, whose
+                 * measure-only segment drive() answers */
+                if (rm_core_verify(&core, k, 1) != 1) return -5;
             }
             if (drive(&now, st, 1) != 0) return -6;
         }
