@@ -131,6 +131,19 @@ CASES = [
     (["run", "-o", "afile"], RUNTIME, "cannot write into afile: not a directory"),
     (["run", "-o", "afile/out"], RUNTIME, "afile is not a directory"),
     (["run"], RUNTIME, NOBUS),
+    (["run", "--telemetry", "nowhere"], USAGE, "--telemetry: 'nowhere' is not an LCM URL"),
+    (["run", "--zernike", "0"], USAGE, "Noll index 0 not in 1..861"),
+    (["run", "--telemetry", "--channels", "0"], USAGE, "--channels: 0 is not"),
+    # node (execs remnant-node; $REMNANT_NODE names no binary here), --version
+    (["node", "--version"], RUNTIME, "node binary not found (nosuchnode)"),
+    (["--nosuch"], USAGE, "required: COMMAND"),
+    # monitor, report (owned by the telemetry work; their first cases)
+    (["monitor", "--refresh", "0"], USAGE, "--refresh: 0 is not"),
+    (["monitor", "--grid", "3"], USAGE, "--grid: '3' is not ROWSxCOLS"),
+    (["monitor", "--log", "missing.lcm"], RUNTIME, "missing.lcm: no such file"),
+    (["report"], USAGE, "give an lcm-logger file LOG, or --can-log FILE"),
+    (["report", "missing.lcm"], RUNTIME, "missing.lcm: no such file"),
+    (["report", "--worst", "99", "x.lcm"], USAGE, "--worst: 99 is not in 0..20"),
     # plant
     (["plant", "--bitrate", "0"], USAGE, "--bitrate: 0 is not"),
     (["plant", "--data-bitrate", "nan"], USAGE, "--data-bitrate: nan"),
@@ -211,7 +224,7 @@ CASES = [
 
 
 def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "REMNANT_BUS": NOBUS, "PYTHONWARNINGS": "ignore"}
+    env = {**os.environ, "REMNANT_BUS": NOBUS, "REMNANT_NODE": "nosuchnode", "PYTHONWARNINGS": "ignore"}
     return subprocess.run([str(BIN), *argv], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=60, stdin=subprocess.DEVNULL)
 
@@ -243,6 +256,27 @@ def test_bad_input_is_one_line_and_the_right_exit_code(results, argv, code, frag
 def test_nothing_is_created_by_a_refused_command_line(results):
     _, cwd = results
     assert sorted(p.name for p in cwd.iterdir()) == ["afile", "bad.csv", "good.csv", "junk.npy", "words.txt"]
+
+
+NODE_BINARY = Path(__file__).resolve().parents[2] / "build" / "firmware" / "port" / "linux" / "remnant-node"
+
+
+@pytest.mark.skipif(not NODE_BINARY.exists(), reason="remnant-node not built")
+def test_node_execs_remnant_node_with_its_exit_codes(tmp_path):
+    """`remnant node ARGS` is remnant-node ARGS: its help (exit 0), its usage error (exit 2)."""
+    env = {**os.environ, "REMNANT_NODE": str(NODE_BINARY)}
+    r = subprocess.run([str(BIN), "node", "--help"], env=env, capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and "remnant-node" in r.stdout
+    r = subprocess.run([str(BIN), "node", "--nosuch"], env=env, capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "--nosuch" in r.stderr
+
+
+def test_version():
+    from remnant import __version__
+    from remnant.wire import PROTOCOL_VERSION
+
+    r = subprocess.run([str(BIN), "--version"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and r.stdout.strip() == f"remnant {__version__} (CAN protocol {PROTOCOL_VERSION})"
 
 
 def test_the_table_covers_every_command():
