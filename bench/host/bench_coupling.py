@@ -18,6 +18,23 @@ channel's true remnant once every ramp has ended. Printed per c:
 * iterations median / max: ChannelStatus.Iteration of every channel (pulses up to the stop;
   the most a channel got is the number of mirror iterations the run needed);
 * true |e| median / max, wall time (s) and the plant's unsafe segments.
+
+``--study``: the options of issue 9 item 2 in double precision, no CAN, no firmware (the same
+plant as ``remnant plant`` with the time-true coupling, BatchPlant.schedule; one bracketed
+secant per channel on its measured remnant, started from a nominal model (gain 1, the plant's
+channels have +-5 %), tol 1e-3, cap 20 mirror iterations, slew 100 V/ms). Schedules:
+
+* ``simultaneous``: every unfinished channel pulsed at once (reset -A_max, 0, A, 0, measure);
+* ``colour5``: distance-2 colouring (colour (r + 2 col) mod 5: no two neighbours of a channel
+  driven at once), the five classes one after another;
+* ``colour5+tail``: and each pulse ends with an excursion down to -d, up to +d, back to 0,
+  d = c A_max (one neighbour's reset or pulse at a time);
+* ``sync``: every channel every mirror iteration, all ramps synchronised (each pulse ramp lasts
+  4 ms whatever its height), so u = (I + c L) A is one monotone pulse per channel: the law runs
+  on the effective amplitude and A = (I + c L)^-1 A_eff (c and L known: the sparse influence
+  matrix, identified exactly here); ``sync+skew``: the same with frame k of 15 channels
+  starting k x 169.6 us later (the bus spreads the pulse); ``sync,c+20%``: inverted with a
+  coupling 20 % too high (an identification error).
 """
 from __future__ import annotations
 
@@ -112,6 +129,142 @@ def run_once(bus_name: str, tmp: Path, coupling: float, noise: float, nodes: tup
             "wall_s": wall, "unsafe_segments": plant_summary["unsafe_segments"]}
 
 
+# ---------------------------------------------------------------------- the double-precision study
+SCHEDULES = ("simultaneous", "colour5", "colour5+tail", "sync", "sync+skew", "sync,c+20%")
+SLEW_V_PER_S = 1e5  # 100 V/ms, the node's default
+TOL, CAP, A_MAX = 1e-3, 20, 400.0
+
+
+class SecantLaws:
+    """One bracketed secant per channel (vectorised) on y(A) increasing: start at the nominal
+    model's inverse, secant of the last two points inside the bracket, else the model's slope,
+    else bisection; |e| <= tol stops a channel."""
+
+    def __init__(self, targets, model_A, model_y, noise):
+        self.t = np.asarray(targets, dtype=float)
+        self.mA, self.my = model_A, model_y
+        n = len(self.t)
+        self.A = np.interp(self.t, model_y, model_A)
+        self.lo, self.hi = np.full(n, -A_MAX), np.full(n, A_MAX)
+        self.prev_A = np.full(n, np.nan)
+        self.prev_y = np.full(n, np.nan)
+        self.done = np.zeros(n, dtype=bool)
+        self.iterations = np.zeros(n, dtype=int)
+        self.floor = 3 * noise
+
+    def update(self, ch, y):
+        A, e = self.A[ch], y - self.t[ch]
+        self.iterations[ch] += 1
+        ok = np.abs(e) <= TOL
+        self.done[ch[ok]] = True
+        self.lo[ch] = np.where(e < 0, np.maximum(self.lo[ch], A), self.lo[ch])
+        self.hi[ch] = np.where(e > 0, np.minimum(self.hi[ch], A), self.hi[ch])
+        dy = y - self.prev_y[ch]
+        secant = A - e * (A - self.prev_A[ch]) / np.where(np.abs(dy) > self.floor, dy, np.nan)
+        slope = np.maximum(np.gradient(self.my, self.mA)[np.clip(np.searchsorted(self.mA, A), 0, len(self.mA) - 1)], 1e-6)
+        step = np.where(np.isfinite(secant), secant, A - e / slope)
+        inside = (step > self.lo[ch]) & (step < self.hi[ch])
+        nxt = np.where(inside, step, 0.5 * (self.lo[ch] + self.hi[ch]))
+        self.prev_A[ch], self.prev_y[ch] = A, y
+        self.A[ch] = np.where(ok, A, np.clip(nxt, -A_MAX, A_MAX))
+
+
+def colour_classes(rows, cols):
+    r, c = np.divmod(np.arange(rows * cols), cols)
+    return (r + 2 * c) % 5
+
+
+FRAME_S = 169.6e-6  # a 64-byte CAN FD frame at 1/5 Mbit/s, worst case
+
+
+def pulse(plant, chans, amps, *, tail=0.0, slews=None, skew=False):
+    """Reset, 0, A, (tail -d, +d,) 0 + measure for ``chans`` from the plant's settled time;
+    returns the measurements. ``skew``: channels 15 a frame, frame k's ramps start k frame
+    times later (the bus spreads a whole-mirror pulse)."""
+    legs = [np.full(len(chans), -A_MAX), np.zeros(len(chans)), amps]
+    if tail:
+        legs += [np.full(len(chans), -tail), np.full(len(chans), tail)]
+    legs.append(np.zeros(len(chans)))
+    t0 = max(plant.now, plant.settled_time)
+    frame = np.arange(len(chans)) // 15 if skew else np.zeros(len(chans), dtype=int)
+    tickets = np.zeros(len(chans), dtype=np.int64)
+    for f in np.unique(frame):
+        sel = np.nonzero(frame == f)[0]
+        for k, v in enumerate(legs):
+            last = k == len(legs) - 1
+            s = np.full(len(sel), SLEW_V_PER_S) if slews is None or k < 2 else slews[sel]
+            _end, tk = plant.schedule(chans[sel], v[sel], s, np.full(len(sel), int(last)), t0 + f * FRAME_S)
+            if last:
+                tickets[sel] = tk
+    plant.advance(plant.settled_time)
+    return np.asarray(plant.take(tickets))
+
+
+def study_once(schedule: str, coupling: float, noise: float, seed: int):
+    from remnant import _sim
+    from remnant.plant_node import PlantConfig, build_plant
+
+    plant = build_plant(PlantConfig(nodes=[0], channels_per_node=CHANNELS, coupling=coupling,
+                                    noise_sigma=noise, seed=seed))
+    rows, cols = grid_shape(CHANNELS)
+    nominal = _sim.BatchPlant(channels=1, weights=_sim.weights_uniform(2000), a_max=A_MAX)
+    model_A = np.linspace(-A_MAX, A_MAX, 801)
+    model_y = np.array([nominal.remnant(0, float(a), -1) for a in model_A])
+    targets = targets_of(CHANNELS)
+    laws = SecantLaws(targets, model_A, model_y, noise)
+    all_ch = np.arange(CHANNELS)
+    colours = colour_classes(rows, cols)
+    # adjacency of the 4-neighbour layout, for the synchronised pulse's influence matrix
+    L = np.zeros((CHANNELS, CHANNELS))
+    r, q = np.divmod(all_ch, cols)
+    for dr, dq in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        ok = (r + dr >= 0) & (r + dr < rows) & (q + dq >= 0) & (q + dq < cols)
+        L[all_ch[ok], ((r + dr) * cols + q + dq)[ok]] = 1.0
+    M_est = np.eye(CHANNELS) + coupling * (1.2 if schedule.endswith("c+20%") else 1.0) * L
+    mirror_its = 0
+    clipped = 0
+    for _ in range(CAP):
+        todo = all_ch[~laws.done]
+        if not len(todo):
+            break
+        mirror_its += 1
+        if schedule.startswith("sync"):
+            A = np.linalg.solve(M_est, laws.A)
+            clipped += int(np.count_nonzero(np.abs(A) > A_MAX))
+            A = np.clip(A, -A_MAX, A_MAX)
+            slews = np.maximum(np.abs(A) / 4e-3, 1.0)
+            y = pulse(plant, all_ch, A, slews=slews, skew=schedule == "sync+skew")
+            laws.update(todo, y[todo])
+            continue
+        groups = [todo] if schedule == "simultaneous" else [todo[colours[todo] == k] for k in range(5)]
+        tail = coupling * A_MAX if schedule.endswith("tail") else 0.0
+        for g in groups:
+            if len(g):
+                laws.update(g, pulse(plant, g, laws.A[g], tail=tail))
+    truth = np.asarray(plant.outputs())
+    err = np.abs(truth - targets)
+    return {"schedule": schedule, "coupling": coupling, "converged_law": int(laws.done.sum()),
+            "converged_truth": int(np.count_nonzero(err <= TOL + 3 * noise)),
+            "iterations_median": float(np.median(laws.iterations)), "iterations_max": int(laws.iterations.max()),
+            "mirror_iterations": mirror_its, "true_error_max": float(err.max()), "amplitudes_clipped": clipped}
+
+
+def study(couplings, noise, seed) -> list:
+    rows = []
+    print(f"double-precision study: 1 x {CHANNELS} channels (16 x 16), time-true coupling, noise {noise:g}, "
+          f"tol {TOL:g}, cap {CAP} mirror iterations; converged (truth) = final true |e| <= tol + 3 sigma")
+    print(f"{'schedule':>13} | {'c':>5} | {'conv law':>8} | {'conv truth':>10} | {'it med':>6} | {'it max':>6} | "
+          f"{'mirror its':>10} | {'true|e| max':>11} | A clipped")
+    for sched in SCHEDULES:
+        for c in couplings:
+            r = study_once(sched, c, noise, seed)
+            rows.append(r)
+            print(f"{sched:>13} | {c:5.2f} | {r['converged_law']:8d} | {r['converged_truth']:10d} | "
+                  f"{r['iterations_median']:6.1f} | {r['iterations_max']:6d} | {r['mirror_iterations']:10d} | "
+                  f"{r['true_error_max']:11.2e} | {r['amplitudes_clipped']}", flush=True)
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bus", default="vcan0", help="CAN FD interface (vcan0)")
@@ -124,8 +277,15 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1, help="plant seed (1)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds a run may take (300)")
     ap.add_argument("--json", type=Path, help="write the rows as JSON to this file")
+    ap.add_argument("--study", action="store_true",
+                    help="the double-precision study of the schedules (no CAN; see the module doc)")
     args = ap.parse_args()
     couplings = [float(x) for x in args.couplings.split(",") if x.strip()]
+    if args.study:
+        rows = study(couplings, args.noise, args.seed)
+        if args.json:
+            args.json.write_text(json.dumps(rows, indent=1))
+        return 0
     nodes = tuple(range(args.nodes))
     rows = []
     print(f"coupled mirror: {len(nodes)} x {CHANNELS} channels, law {args.law}, noise {args.noise:g}, "
