@@ -28,6 +28,13 @@ def cases(vcan: str):
         (["shape", "--bus", vcan, "--rows", "-4", "--flat", "0.1"], USAGE, "--rows: -4 is not"),
         (["run", "--bus", vcan, "--channels", "0"], USAGE, "--channels: 0 is not"),
         (["run", "--bus", vcan, "--amplifiers", "0"], USAGE, "--amplifiers: 0 is not"),
+        (["clear", "--bus", vcan, "--node", "9"], RUNTIME, f"no answer from node 9 on {vcan}"),
+        (["status", "--bus", vcan, "--node", "9", "--watch", "--refreshes", "1"], RUNTIME,
+         f"no answer from node 9 on {vcan}"),
+        (["shape", "save", "s.csv", "--bus", vcan, "--node", "9"], RUNTIME, f"no answer from node 9 on {vcan}"),
+        (["shape", "load", "afile", "--bus", vcan], USAGE, "afile: a shape file is .csv or .json"),
+        (["shape", "--layout", "afile", "--bus", vcan, "--flat", "0.1"], USAGE, "afile: not a layout file"),
+        (["run", "--bus", vcan, "--telemetry", "x"], USAGE, "--telemetry: 'x' is not an LCM URL"),
     ]
 
 
@@ -52,3 +59,23 @@ def test_accepted_formats_log_with_a_bus(vcan, tmp_path, name):
                        cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "frames written" in r.stdout, r.stderr
     assert (tmp_path / name).exists()
+
+
+def test_remnant_node_is_the_node(vcan, tmp_path):
+    """`remnant node ARGS` runs remnant-node: its --version, its usage error (2), a runtime
+    failure (1: no such bus), and a real node answering on the bus."""
+    r = subprocess.run(h.remnant_cmd() + ["node", "--version"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and "remnant-node" in r.stdout + r.stderr, r.stderr
+    r = subprocess.run(h.remnant_cmd() + ["node", "--node", "99"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2, r.stderr
+    r = subprocess.run(h.remnant_cmd() + ["node", "--bus", "nosuchcan9"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1, r.stderr
+    node = h.Proc("node", h.remnant_cmd() + ["node", "--bus", vcan, "--node", "4", "--channels", "8"],
+                  tmp_path / "node.log")
+    try:
+        h.wait_heartbeat(vcan, 4, 10, node)
+        r = subprocess.run(h.remnant_cmd() + ["status", "--bus", vcan, "--node", "4", "--json"],
+                           capture_output=True, text=True, timeout=30)
+        assert r.returncode == 0 and len(r.stdout.splitlines()) == 8, r.stderr
+    finally:
+        assert node.stop() == 0
