@@ -15,3 +15,11 @@ foreach(v IN ITEMS "test_can_glue;remnant_can;can_glue" "test_can_glue_1024;remn
   set_target_properties(${exe} PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
   add_test(NAME ${name} COMMAND ${exe})
 endforeach()
+
+# test_can_cmac: AES-128 / AES-CMAC against FIPS-197, RFC 4493 and the host's signer
+add_executable(test_can_cmac test_cmac.c)
+target_include_directories(test_can_cmac PRIVATE ${CMOCKA_INCLUDE_DIR})
+target_link_libraries(test_can_cmac PRIVATE remnant_can ${CMOCKA_LIBRARY})
+target_compile_options(test_can_cmac PRIVATE -Wall -Wextra -Wshadow -Wconversion -Werror)
+set_target_properties(test_can_cmac PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+add_test(NAME can_cmac COMMAND test_can_cmac)
