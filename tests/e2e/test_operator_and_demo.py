@@ -172,9 +172,12 @@ def test_demo_run(vcan, tmp_path):
         assert s["converged_true"] == sum(float(row["abs_e_true"]) <= band for row in rows)
     # a second run gets its own folder, latest follows it
     r2 = cli("run", "--bus", vcan, "-o", str(root), "--channels", "16", "--zernike", "4",
-             "--law", "newton", timeout=300)
-    assert r2.returncode in (0, 1), r2.stderr
-    assert (root / "latest").resolve().name.endswith("_newton_Z2_0") and out.exists()
+             "--law", "newton", "--telemetry", timeout=300)
+    assert r2.returncode in (0, 1), r2.stdout[-2000:] + r2.stderr
+    out2 = (root / "latest").resolve()
+    assert out2.name.endswith("_newton_Z2_0") and out.exists()
+    assert "remnant telemetry ready" in (out2 / "telemetry.log").read_text()
+    assert json.loads((out2 / "summary.json").read_text())["exit_codes"]["telemetry"] == 0
     assert len([p for p in root.iterdir() if p.is_dir() and not p.is_symlink()]) == 2
     # nothing left running
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout

@@ -76,9 +76,9 @@ def connect(args, nodes=None):
         bus.shutdown()
 
 
-def channel_command(opcode: str):
-    """``(add_arguments, run)`` of a command that sends the NodeCommand ``opcode`` to the selected
-    channels of a node and prints the ack (``node N: OPCODE accepted (K channels)``)."""
+def node_command(act):
+    """``(add_arguments, run)`` of a command on the selected channels of one node: ``run`` opens
+    the bus and returns ``act(client, args, first, count)`` (count 0 = all; None = 0)."""
 
     def add_arguments(p: argparse.ArgumentParser) -> None:
         add_bus_args(p)
@@ -87,11 +87,21 @@ def channel_command(opcode: str):
     def run(args) -> int:
         first, count = channel_range(args)
         with connect(args) as c:
-            ack = c.command(args.node, opcode, channel_first=first, channel_count=count)
+            return act(c, args, first, count) or 0
+
+    return add_arguments, run
+
+
+def channel_command(opcode: str):
+    """``(add_arguments, run)`` of a command that sends the NodeCommand ``opcode`` to the selected
+    channels of a node and prints the ack (``node N: OPCODE accepted (K channels)``)."""
+
+    def act(c, args, first: int, count: int) -> int:
+        ack = c.command(args.node, opcode, channel_first=first, channel_count=count)
         print(f"node {args.node}: {opcode} accepted ({ack.detail} channels)")
         return 0
 
-    return add_arguments, run
+    return node_command(act)
 
 
 # ------------------------------------------------------------------ what the node says
