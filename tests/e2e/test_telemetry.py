@@ -1,8 +1,11 @@
 """Telemetry end to end: node + plant run 16 channels, ``remnant telemetry`` publishes LCM,
 ``lcm-logger`` records it; the log read back agrees with a QUERY's ChannelStatus for every
-channel, and ``lcm-logplayer`` replays it."""
+channel, ``lcm-logplayer`` replays it (into a subscriber and into ``remnant monitor --once``),
+and ``remnant report`` turns it into the run's files."""
 from __future__ import annotations
 
+import csv
+import json
 import subprocess
 import time
 
@@ -10,7 +13,7 @@ import numpy as np
 import pytest
 
 import helpers as h
-from remnant.telemetry.channels import CHANNEL_TELEMETRY, NODE_HEALTH, ROUTE_FIX, RUN_EVENT
+from remnant.telemetry.channels import ALL, CHANNEL_TELEMETRY, NODE_HEALTH, ROUTE_FIX, RUN_EVENT
 from remnant.telemetry.types import lcm_tool, lcm_types
 from remnant.wire import AFRAC_SCALE, REMNANT_SCALE, RunEvent, StopReason
 
@@ -19,6 +22,7 @@ pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
 
 URL = "udpm://239.255.76.67:7667?ttl=0"
 REPLAY_URL = "udpm://239.255.76.67:7668?ttl=0"  # the replay on its own port: nothing else there
+MONITOR_URL = "udpm://239.255.76.67:7669?ttl=0"  # the replay into the monitor
 NODE, CHANNELS, A_MAX = 1, 16, 400.0
 
 
@@ -49,14 +53,22 @@ def read_log(path):
 
 
 def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
+    """The monitor's --record (lossless) holds every channel as QUERY says; lcm-logger's log is
+    that record with possibly some messages dropped (its queue of 30) and replays exactly."""
     log = tmp_path / "telemetry.lcmlog"
+    record = tmp_path / "record.lcmlog"
+    snap = tmp_path / "live.json"
     targets = np.linspace(-0.15, 0.2, CHANNELS)
     with h.start_plant(vcan, tmp_path / "plant.log", nodes=(NODE,), channels=CHANNELS), \
             h.start_node(vcan, tmp_path / "node.log", node=NODE, channels=CHANNELS), \
             h.Proc("lcm-logger", [lcm_tool("lcm-logger"), "-f", f"--lcm-url={URL}", str(log)],
                    tmp_path / "logger.log") as logger, \
+            h.Proc("monitor", h.remnant_cmd() + ["monitor", "--lcm-url", URL, "--record", str(record),
+                                                 "--json", str(snap), "--worst", str(CHANNELS), "--refresh", "2"],
+                   tmp_path / "monitor.log") as monitor, \
             h.Proc("telemetry", h.remnant_cmd() + ["telemetry", "--bus", vcan, "--lcm-url", URL],
                    tmp_path / "telemetry.log") as bridge:
+        monitor.wait_for_line("remnant monitor listening", 60)
         bridge.wait_for_line("remnant telemetry ready", 60)
         time.sleep(0.5)  # a heartbeat or more: the bridge knows A_max
         sup = h.Supervisor(vcan, [NODE], {NODE: targets})
@@ -65,13 +77,28 @@ def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
         finally:
             sup.close()
         time.sleep(0.5)  # the QUERY's statuses through the bridge and the logger
-        assert bridge.alive() and logger.alive(), bridge.output() + logger.output()
+        assert bridge.alive() and logger.alive() and monitor.alive(), \
+            bridge.output() + logger.output() + monitor.output()
         assert bridge.stop() == 0, bridge.output()  # SIGTERM: a clean exit
         time.sleep(0.3)
         logger.stop()
+        assert monitor.stop() == 0, monitor.output()[-3000:]  # SIGTERM: snapshot and record written
     assert "LCM messages" in bridge.output(), bridge.output()
+    published = int(bridge.output().split(" frames, ")[1].split(" LCM messages")[0])
+    check_snapshot(json.loads(snap.read_text()), rows)
 
-    got, n_events = read_log(log)
+    import lcm
+
+    recorded = [(e.channel, e.data) for e in lcm.EventLog(str(record), "r")]
+    # lcm-logger also logs LCM_SELF_TEST (each LCM instance sends one when it starts)
+    logged = [(e.channel, e.data) for e in lcm.EventLog(str(log), "r") if e.channel in ALL]
+    assert len(recorded) == published, f"{len(recorded)} of {published} recorded"
+    it = iter(recorded)
+    out_of_order = [i for i, x in enumerate(logged) if x not in it]
+    assert not out_of_order, f"lcm-logger's messages {out_of_order[:10]} not in the record's order"
+    print(f"lcm-logger: {len(logged)} of {published} messages ({published - len(logged)} dropped)")
+
+    got, n_events = read_log(record)
     assert len(rows) == CHANNELS and all(r["stop_reason"] == StopReason.CONVERGED for r in rows)
     tel = {}
     iterations = {}
@@ -100,9 +127,9 @@ def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
     stops = {e.channel for e in events if e.event == RunEvent.STOP and "CONVERGED" in e.text}
     assert stops == set(range(CHANNELS)), [e.text for e in events]
 
-    # lcm-logplayer replays every logged message
-    import lcm
-
+    # lcm-logplayer replays every message of lcm-logger's log
+    logged = [(e.channel, e.data) for e in lcm.EventLog(str(log), "r")]
+    n_events = len(logged)
     lc = lcm.LCM(REPLAY_URL)
     seen = []
     # LCM drops beyond a subscription's queue capacity (default 30): a replay at 20x bursts
@@ -118,9 +145,70 @@ def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
         if player.poll() is None:
             player.kill()
             player.wait(5)
-    logged = [(e.channel, e.data) for e in lcm.EventLog(str(log), "r")]
     missing = [i for i, x in enumerate(logged) if x not in set(seen)]
-    assert len(logged) == n_events and seen == logged, (f"{len(seen)} of {n_events} replayed", missing[:20])
+    assert seen == logged, (f"{len(seen)} of {n_events} replayed", missing[:20])
+    RUN.update(log=record, rows=rows, targets=targets)
+
+
+RUN: dict = {}  # the recorded run of the test above, for the monitor and report tests
+
+
+@pytest.fixture
+def recorded():
+    if not RUN:
+        pytest.skip("needs test_bridge_log_agrees_with_query_and_replays (same module, run first)")
+    return RUN
+
+
+def check_snapshot(s: dict, rows: list[dict]) -> None:
+    """A monitor snapshot of the run: every channel HOLD CONVERGED, the node's health there."""
+    assert s["channels"] == CHANNELS and s["nodes"] == [NODE], s
+    assert s["states"] == {"HOLD": CHANNELS} and s["stopped"] == {"CONVERGED": CHANNELS}, s
+    assert [h["node"] for h in s["health"]] == [NODE] and s["health"][0]["a_max_v"] == A_MAX
+    assert s["faults"] == []
+    by_query = {r["channel"]: r for r in rows}
+    for w in s["worst"]:
+        assert w["node"] == NODE and w["iteration"] == by_query[w["channel"]]["iteration"], w
+        assert w["error_fs"] == pytest.approx(by_query[w["channel"]]["error"], abs=REMNANT_SCALE), w
+
+
+def test_logplayer_into_monitor_once(recorded, tmp_path):
+    snap = tmp_path / "snap.json"
+    with h.Proc("monitor", h.remnant_cmd() + ["monitor", "--once", "--wait", "15", "--lcm-url", MONITOR_URL,
+                                             "--json", str(snap), "--worst", str(CHANNELS)],
+                tmp_path / "monitor.log") as mon:
+        mon.wait_for_line("remnant monitor listening", 60)
+        player = subprocess.run([lcm_tool("lcm-logplayer"), "-s", "4", f"--lcm-url={MONITOR_URL}",
+                                 str(recorded["log"])], capture_output=True, text=True, timeout=120)
+        assert player.returncode == 0, player.stderr
+        assert mon.p.wait(60) == 0, mon.output()
+    check_snapshot(json.loads(snap.read_text()), recorded["rows"])
+    out = mon.output()
+    assert f"node {NODE}" in out and "worst" in out and "node health" in out, out
+
+
+def test_monitor_reads_the_log(recorded, tmp_path):
+    snap = tmp_path / "snap.json"
+    r = subprocess.run(h.remnant_cmd() + ["monitor", "--log", str(recorded["log"]), "--json", str(snap),
+                                          "--worst", str(CHANNELS)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    check_snapshot(json.loads(snap.read_text()), recorded["rows"])
+
+
+def test_report_from_the_recorded_log(recorded, tmp_path):
+    out = tmp_path / "report"
+    r = subprocess.run(h.remnant_cmd() + ["report", str(recorded["log"]), "-o", str(out), "--mode", "linspace"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["channels"] == CHANNELS and s["converged"] == CHANNELS and s["law"] == "SAFE_SECANT", s
+    rows = {int(x["channel"]): x for x in csv.DictReader(open(out / "channels.csv"))}
+    for q in recorded["rows"]:
+        x = rows[q["channel"]]
+        assert (x["state"], x["stop_reason"], int(x["iteration"])) == ("HOLD", "CONVERGED", q["iteration"]), x
+        assert float(x["target_fs"]) == pytest.approx(recorded["targets"][q["channel"]], abs=REMNANT_SCALE)
+    for png in ("errors.png", "iterations.png", "remnant_map.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG", png
 
 
 def test_ctrl_c_is_a_clean_exit(vcan, tmp_path):

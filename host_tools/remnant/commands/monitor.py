@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 
 from remnant.argtypes import float_in, input_file, int_in, output_file
-from remnant.monitor.grid import grid_spec
+from remnant.monitor.grid import add_grid_option
 from remnant.telemetry.channels import ALL, DEFAULT_URL, ROUTE_FIX
 
 NAME = "monitor"
@@ -21,6 +21,10 @@ From a recording: `remnant monitor --log FILE` reads an lcm-logger file and prin
 dashboard at its end; or replay it live into a running monitor:
   lcm-logplayer --lcm-url='{DEFAULT_URL}' FILE
 Multicast on one host needs a route on the loopback: {ROUTE_FIX}
+
+Recording: lcm-logger (LCM's) keeps its subscription's default queue of 30 messages and drops
+beyond it when it gets no CPU for a burst (measured in the test VM: 31 of 640 messages in
+bursts of 16); --record subscribes with a queue of 10^6 and writes the same file format.
 """
 
 
@@ -37,13 +41,14 @@ def add_arguments(p):
                    help="redraw period of the live dashboard [s] (default 0.5)")
     p.add_argument("--duration", type=float_in(0.0, 1e9, lo_open=True), default=None,
                    help="stop the live dashboard after this many seconds [s] (default: until Ctrl-C)")
-    p.add_argument("--grid", type=grid_spec, default=None, metavar="ROWSxCOLS",
-                   help="actuator grid per node, channel c at row c // COLS (default: squarest, "
-                        "16x16 for 256 channels)")
+    add_grid_option(p)
     p.add_argument("--worst", type=int_in(1, 1000), default=10,
                    help="rows of the worst-channels table and the fault list (default 10)")
     p.add_argument("--json", type=output_file, metavar="FILE",
                    help="also write the final snapshot as JSON to FILE ('-' = stdout)")
+    p.add_argument("--record", type=output_file, metavar="FILE",
+                   help="also write every message received to FILE, an LCM log (lcm-logplayer and "
+                        "`remnant report` read it); lossless where lcm-logger drops: see below")
     p.add_argument("--width", type=int_in(40, 1000), default=None,
                    help="width of the printed snapshot [characters] (default: the terminal's, 120 in a pipe)")
 
@@ -59,14 +64,20 @@ def _console(width):
 
 
 def run(args):
+    import signal
+    import sys
     import time
 
     from remnant.monitor.snapshot import snapshot, write_json
     from remnant.monitor.view import dashboard
     from remnant.telemetry.mirror import Mirror, read_log
 
+    from remnant.cli import CliError
+
     m = Mirror()
     console = _console(args.width)
+    if args.log and args.record:
+        raise CliError("--record records a live LCM source, not --log (the log is the record)")
     if args.log:
         read_log(args.log, m)
         console.print(dashboard(m, source=args.log, spec=args.grid, worst=args.worst, now_us=m.last_utime))
@@ -77,9 +88,30 @@ def run(args):
     from remnant.telemetry.publisher import open_lcm
 
     lc = open_lcm(args.lcm_url)
-    for ch in ALL:
-        # LCM drops beyond a subscription's queue (default 30): a 2048-channel iteration bursts
-        lc.subscribe(ch, m.feed).set_queue_capacity(1_000_000)
+    record = None
+    if args.record:
+        import lcm
+
+        record = lcm.EventLog(args.record, "w", overwrite=True)
+
+    def on_message(channel: str, data: bytes) -> None:
+        if record is not None:
+            record.write_event(int(time.time() * 1e6), channel, data)
+        m.feed(channel, data)
+
+    stopping = []
+
+    def stop(*_):
+        if not stopping:  # SIGTERM like Ctrl-C: the snapshot is still written
+            stopping.append(1)
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    # one subscription, so messages are handled (and recorded) in arrival order; LCM drops
+    # beyond a subscription's queue (default 30): a 2048-channel iteration bursts
+    lc.subscribe("(" + "|".join(ALL) + ")", on_message).set_queue_capacity(1_000_000)
+    print(f"remnant monitor listening on {args.lcm_url}", file=sys.stderr, flush=True)
 
     def pump(seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -102,7 +134,13 @@ def run(args):
                     pump(args.refresh if end is None else min(args.refresh, max(end - time.monotonic(), 0)))
                     live.update(draw(), refresh=True)
     except KeyboardInterrupt:
-        pass
+        stopping.append(1)
+        # what was sent before the stop is in the socket: take it (0.2 s of silence ends it)
+        while lc.handle_timeout(200) > 0:
+            pass
+    finally:
+        if record is not None:
+            record.close()
     if args.json:
         write_json(args.json, snapshot(m, source=args.lcm_url, worst=args.worst))
     return 0

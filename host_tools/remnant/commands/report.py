@@ -4,7 +4,7 @@ from __future__ import annotations
 import re
 
 from remnant.argtypes import input_file, int_in, output_dir
-from remnant.monitor.grid import grid_spec
+from remnant.monitor.grid import add_grid_option
 from remnant.report.sources import CAN_SUFFIXES, can_log_file
 
 NAME = "report"
@@ -40,8 +40,7 @@ def add_arguments(p):
     p.add_argument("--mode", default=None, metavar="TEXT",
                    help="the target shape in titles, e.g. 'Z(2,0) 0.1 FS' (default: from a run event "
                         "text 'mode ...', else 'not recorded')")
-    p.add_argument("--grid", type=grid_spec, default=None, metavar="ROWSxCOLS",
-                   help="actuator grid per node for the map (default: squarest, 16x16 for 256 channels)")
+    add_grid_option(p)
     p.add_argument("--worst", type=int_in(0, 20), default=5,
                    help="worst channels named in errors.png (0..20, default 5)")
 

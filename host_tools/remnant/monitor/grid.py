@@ -26,3 +26,10 @@ def grid_for(channels: int, spec: tuple[int, int] | None = None) -> tuple[int, i
         return max(r, math.ceil(channels / c)), c
     c = max(1, math.ceil(math.sqrt(channels)))
     return max(1, math.ceil(channels / c)), c
+
+
+def add_grid_option(p) -> None:
+    """``--grid ROWSxCOLS`` (monitor and report draw the same maps)."""
+    p.add_argument("--grid", type=grid_spec, default=None, metavar="ROWSxCOLS",
+                   help="actuator grid per node, channel c at row c // COLS (default: squarest, "
+                        "16x16 for 256 channels)")
