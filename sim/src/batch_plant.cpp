@@ -61,7 +61,6 @@ BatchPlant::BatchPlant(const BatchPlantConfig &cfg)
     stamp_.assign(cfg.channels, 0);
     ramps_.resize(cfg.channels);
     last_end_.assign(cfg.channels, 0.0);
-    last_target_.assign(cfg.channels, 0.0);
 }
 
 size_t BatchPlant::checked(int channel) const {
@@ -106,7 +105,7 @@ void BatchPlant::apply(const int32_t *channels, const double *volts, size_t coun
             throw std::invalid_argument("channel " + std::to_string(ch) + " appears twice in one batch");
         stamp_[ch] = listed;
     }
-    for (size_t k = 0; k < count; ++k) volts_[channels[k]] = last_target_[channels[k]] = volts[k];
+    for (size_t k = 0; k < count; ++k) volts_[channels[k]] = volts[k];
     if (coupling_ == 0.0) {
         for (size_t k = 0; k < count; ++k) ops_[channels[k]].apply(volts[k]);
         return;
@@ -138,7 +137,7 @@ void BatchPlant::schedule(const int32_t *channels, const double *volts, const do
     const double t_in = std::max(t, now_);
     for (size_t k = 0; k < count; ++k) {
         const size_t ch = static_cast<size_t>(channels[k]);
-        const double v0 = last_target_[ch], v1 = volts[k];
+        const double v0 = ramps_[ch].empty() ? volts_[ch] : ramps_[ch].back().v1, v1 = volts[k];
         const double t0 = std::max(t_in, last_end_[ch]);
         const double t1 = t0 + std::fabs(v1 - v0) / slews[k];
         if (t1 > t0) {  // a ramp that moves: its breakpoints
@@ -147,7 +146,6 @@ void BatchPlant::schedule(const int32_t *channels, const double *volts, const do
             events_.push({t1, 1, order_++, channels[k], -1});
         }
         last_end_[ch] = t1;
-        last_target_[ch] = v1;
         settled_ = std::max(settled_, t1);
         if (end) end[k] = t1;
         int64_t ticket = -1;
@@ -218,7 +216,6 @@ void BatchPlant::clear_timeline() {
     events_ = {};
     results_.clear();
     last_end_.assign(last_end_.size(), now_);
-    last_target_.assign(last_target_.size(), 0.0);
 }
 
 void BatchPlant::measure(const int32_t *channels, size_t count, double *out) {

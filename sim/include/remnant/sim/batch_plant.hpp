@@ -128,7 +128,7 @@ private:
 
     // timeline of the time-true drive; volts_ holds each channel's voltage after its retired ramps
     std::vector<std::deque<Ramp>> ramps_;
-    std::vector<double> last_end_, last_target_;  // of each channel's last scheduled ramp
+    std::vector<double> last_end_;  // of each channel's last scheduled ramp
     std::priority_queue<Event, std::vector<Event>, std::greater<Event>> events_;
     std::unordered_map<int64_t, double> results_;
     double now_ = 0.0, settled_ = 0.0;  // the clock starts at 0 s
