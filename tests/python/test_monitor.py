@@ -174,7 +174,27 @@ def test_grid_option_reshapes_the_map(run_log):
     assert "conv" in lines[top + 9]  # the panel's bottom: 8 rows of 32
 
 
+def test_layout_map_puts_each_channel_at_its_position(run_log, tmp_path):
+    from remnant import layout
+    from remnant.monitor.grid import layout_cells
+
+    path, msgs = run_log
+    lay = layout.grid((0, 1), 256)
+    layout.write(tmp_path / "mirror.csv", lay)
+    text = remnant("monitor", "--log", str(path), "--layout", str(tmp_path / "mirror.csv"), "--width", "200").stdout
+    lines = text.splitlines()
+    top = next(i for i, ln in enumerate(lines) if "state map over the layout" in ln)
+    cells = layout_cells(lay)
+    rows = 1 + max(r for r, _ in cells.values())
+    grid = [ln.split("│")[1][1:] for ln in lines[top + 1:top + 1 + rows]]
+    glyphs = {StopReason.CONVERGED: "#", StopReason.ITERATION_CAP: "c", StopReason.FAULT: "X"}
+    for key, m in final_by_channel(msgs).items():
+        r, c = cells[key]
+        assert grid[r][c] == glyphs[m.stop_reason], key
+
+
 @pytest.mark.parametrize("argv, code, said", [
+    (["--layout", "/etc/hostname"], 2, "not a layout file"),
     (["--grid", "0x16"], 2, "rows and columns"),
     (["--grid", "16"], 2, "ROWSxCOLS"),
     (["--wait", "0"], 2, "--wait"),

@@ -118,7 +118,19 @@ def test_report_from_a_can_log(tmp_path):
         assert float(r["amplitude_v"]) == pytest.approx(0.25 * 400, abs=400 * AFRAC_SCALE)
 
 
+def test_layout_map_of_the_whole_mirror(report, tmp_path):
+    from remnant import layout
+
+    out, msgs, _ = report
+    layout.write(tmp_path / "mirror.csv", layout.grid((0, 1), 256))
+    log = out.parent / "run7.lcmlog"
+    remnant("report", str(log), "-o", str(tmp_path / "out"), "--layout", str(tmp_path / "mirror.csv"))
+    png = (tmp_path / "out" / "remnant_map.png").read_bytes()
+    assert png[:8] == PNG and png != (out / "remnant_map.png").read_bytes()
+
+
 @pytest.mark.parametrize("argv, code, said", [
+    (["--layout", "/etc/hostname", "/etc/hostname"], 2, "not a layout file"),
     ([], 2, "give an lcm-logger file"),
     (["/nonexistent.lcmlog"], 1, "no such file"),
     (["/etc/hostname"], 1, "no LCM events"),

@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 
 from remnant.argtypes import float_in, input_file, int_in, output_file
-from remnant.monitor.grid import add_grid_option
+from remnant.monitor.grid import add_grid_option, add_layout_option
 from remnant.telemetry.channels import ALL, DEFAULT_URL, ROUTE_FIX
 
 NAME = "monitor"
@@ -22,9 +22,9 @@ dashboard at its end; or replay it live into a running monitor:
   lcm-logplayer --lcm-url='{DEFAULT_URL}' FILE
 Multicast on one host needs a route on the loopback: {ROUTE_FIX}
 
-Recording: lcm-logger (LCM's) keeps its subscription's default queue of 30 messages and drops
-beyond it when it gets no CPU for a burst (measured in the test VM: 31 of 640 messages in
-bursts of 16); --record subscribes with a queue of 10^6 and writes the same file format.
+Recording: lcm-logger drops messages when it gets no CPU during a burst (measured in the test
+VM: 31 of 640 in bursts of 16, none lost by the kernel; see docs/telemetry.md); --record
+subscribes with a queue of 10^6 messages and writes the same file format.
 """
 
 
@@ -42,6 +42,7 @@ def add_arguments(p):
     p.add_argument("--duration", type=float_in(0.0, 1e9, lo_open=True), default=None,
                    help="stop the live dashboard after this many seconds [s] (default: until Ctrl-C)")
     add_grid_option(p)
+    add_layout_option(p)
     p.add_argument("--worst", type=int_in(1, 1000), default=10,
                    help="rows of the worst-channels table and the fault list (default 10)")
     p.add_argument("--json", type=output_file, metavar="FILE",
@@ -74,13 +75,16 @@ def run(args):
 
     from remnant.cli import CliError
 
+    from remnant.monitor.grid import layout_cells, read_layout
+
     m = Mirror()
+    cells = layout_cells(read_layout(args.layout)) if args.layout else None
     console = _console(args.width)
     if args.log and args.record:
         raise CliError("--record records a live LCM source, not --log (the log is the record)")
     if args.log:
         read_log(args.log, m)
-        console.print(dashboard(m, source=args.log, spec=args.grid, worst=args.worst, now_us=m.last_utime))
+        console.print(dashboard(m, source=args.log, spec=args.grid, cells=cells, worst=args.worst, now_us=m.last_utime))
         if args.json:
             write_json(args.json, snapshot(m, source=args.log, worst=args.worst))
         return 0
@@ -119,7 +123,7 @@ def run(args):
             lc.handle_timeout(max(1, int(min(left, 0.05) * 1000)))
 
     def draw():
-        return dashboard(m, source=args.lcm_url, spec=args.grid, worst=args.worst)
+        return dashboard(m, source=args.lcm_url, spec=args.grid, cells=cells, worst=args.worst)
 
     try:
         if args.once:

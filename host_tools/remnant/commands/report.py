@@ -4,7 +4,7 @@ from __future__ import annotations
 import re
 
 from remnant.argtypes import input_file, int_in, output_dir
-from remnant.monitor.grid import add_grid_option
+from remnant.monitor.grid import add_grid_option, add_layout_option
 from remnant.report.sources import CAN_SUFFIXES, can_log_file
 
 NAME = "report"
@@ -16,7 +16,8 @@ Writes into --out:
                    error), the worst channels named
   iterations.png   histogram of the channels' iteration counts, stacked by stop reason
   remnant_map.png  the final remnant y_k [FS] per node over its actuator grid, titled with
-                   law, mode and run
+                   law, mode and run; with --layout the whole mirror at the actuators'
+                   positions, beside the final error e_k [FS]
   channels.csv     one row per channel: state, law, iteration, stop reason, cause,
                    amplitude_v A_k [V], voltage_v [V], remnant/target/error/truth [FS]
   channels.json    the same plus errors_fs, e_k for k = 1.. of the channel's latest run
@@ -41,6 +42,7 @@ def add_arguments(p):
                    help="the target shape in titles, e.g. 'Z(2,0) 0.1 FS' (default: from a run event "
                         "text 'mode ...', else 'not recorded')")
     add_grid_option(p)
+    add_layout_option(p)
     p.add_argument("--worst", type=int_in(0, 20), default=5,
                    help="worst channels named in errors.png (0..20, default 5)")
 
@@ -69,6 +71,9 @@ def run(args):
 
     if args.log is None and not args.can_log:
         raise CliError("give an lcm-logger file LOG, or --can-log FILE")
+    from remnant.monitor.grid import layout_cells, read_layout
+
+    cells = layout_cells(read_layout(args.layout)) if args.layout else None
     first = args.log or args.can_log[0]
     run_name = args.run or Path(first).name.split(".")[0]
     out = args.out or Path(f"report-{run_name}")
@@ -87,7 +92,8 @@ def run(args):
         out.mkdir(parents=True, exist_ok=True)
         steps = [("errors.png", lambda p: plots.error_plot(p, m, f"error against iteration: {title}", args.worst)),
                  ("iterations.png", lambda p: plots.iterations_plot(p, m, f"iterations per channel: {title}")),
-                 ("remnant_map.png", lambda p: plots.remnant_map(p, m, f"final remnant: {title}", args.grid)),
+                 ("remnant_map.png", lambda p: plots.layout_map(p, m, f"final remnant: {title}", cells) if cells
+                  else plots.remnant_map(p, m, f"final remnant: {title}", args.grid)),
                  ("channels.csv", lambda p: tables.write_csv(p, m)),
                  ("channels.json", lambda p: tables.write_channels_json(p, m))]
         task2 = prog.add_task("writing", total=len(steps))

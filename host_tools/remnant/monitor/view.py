@@ -64,7 +64,27 @@ def node_map(m: Mirror, node: int, spec) -> Panel:
     return Panel(t, title=f"node {node}", subtitle=f"{held}/{n} conv", expand=False, padding=(0, 0))
 
 
-def state_map(m: Mirror, spec) -> Panel:
+def layout_map(m: Mirror, cells: dict) -> Text:
+    """The whole mirror at its layout positions, one character per actuator."""
+    rows = 1 + max(r for r, _ in cells.values())
+    cols = 1 + max(c for _, c in cells.values())
+    grid = [[(" ", "")] * cols for _ in range(rows)]
+    for key, (r, c) in cells.items():
+        g = glyph(m.channels.get(key))
+        grid[r][c] = g if g[0] != " " else ("?", "dim")  # in the layout, not heard
+    t = Text(no_wrap=True)
+    for r, line in enumerate(grid):
+        for g, style in line:
+            t.append(g, style=style)
+        if r < rows - 1:
+            t.append("\n")
+    return t
+
+
+def state_map(m: Mirror, spec, cells: dict | None = None) -> Panel:
+    if cells:
+        return Panel(Group(layout_map(m, cells), Text(LEGEND.replace("(blank: not heard)", "? not heard"), style="dim")),
+                     title="state map over the layout (one character per actuator pitch, y up)")
     maps = [node_map(m, n, spec) for n in m.nodes()]
     body = Columns(maps) if maps else Text("no channel heard yet")
     return Panel(Group(body, Text(LEGEND, style="dim")), title="state map (channel c at row c // cols, column c % cols)")
@@ -151,7 +171,8 @@ def faults_panel(m: Mirror, n: int) -> Panel:
     return Panel(t, title="faults and events")
 
 
-def dashboard(m: Mirror, *, source: str, spec=None, worst: int = 10, now_us: int | None = None) -> Group:
+def dashboard(m: Mirror, *, source: str, spec=None, cells=None, worst: int = 10, now_us: int | None = None) -> Group:
+    """``spec``: the per-node grid; ``cells``: (node, channel) -> (row, col) of a layout map."""
     now = now_us if now_us is not None else int(time.time() * 1e6)
-    return Group(summary(m, source), state_map(m, spec), convergence(m), worst_table(m, worst),
+    return Group(summary(m, source), state_map(m, spec, cells), convergence(m), worst_table(m, worst),
                  health_table(m, now), faults_panel(m, worst))

@@ -121,3 +121,32 @@ def remnant_map(path: Path, m: Mirror, title: str, spec=None) -> None:
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def layout_map(path: Path, m: Mirror, title: str, cells: dict) -> None:
+    """The whole mirror at its layout positions: final remnant y_k and final error e_k [FS]."""
+    plt = _plt()
+    rows = 1 + max(r for r, _ in cells.values())
+    cols = 1 + max(c for _, c in cells.values())
+    y = np.full((rows, cols), np.nan)
+    e = np.full((rows, cols), np.nan)
+    for key, (r, c) in cells.items():
+        ch = m.channels.get(key)
+        if ch is not None:
+            y[r, c], e[r, c] = ch.remnant, ch.error
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.8), constrained_layout=True)
+    lim = float(np.nanmax(np.abs(e))) if np.isfinite(e).any() else 1e-3
+    for a, img, label, kw in ((ax[0], y, "final remnant y_k [FS]", {"cmap": "viridis"}),
+                              (ax[1], e, "final error e_k = y_k - target [FS]",
+                               {"cmap": "RdBu_r", "vmin": -lim, "vmax": lim})):
+        im = a.imshow(img, interpolation="nearest", **kw)
+        cb = fig.colorbar(im, ax=a, label=label, shrink=0.85)
+        cb.formatter.set_useOffset(False)
+        cb.update_ticks()
+        a.set_xlabel("x [actuator pitches]")
+        a.set_ylabel("row from the top [actuator pitches]")
+        a.xaxis.get_major_locator().set_params(integer=True)
+        a.yaxis.get_major_locator().set_params(integer=True)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
