@@ -340,3 +340,15 @@ def test_plant_bad_options_are_usage_errors(argv, msg, capsys):
     assert main(["plant", "--bus", "nosuchcan9", *argv]) == 2
     err = capsys.readouterr().err
     assert msg in err and err.count("\n") == 1
+
+
+def test_truth_publisher_sends_one_plant_truth_per_node():
+    from remnant.plant_truth import TruthPublisher
+    from remnant.telemetry.types import lcm_types
+
+    sent = []
+    pub = TruthPublisher(lambda channel, data: sent.append((channel, data)))
+    pub([0, 3], np.array([[0.25, -0.5], [0.125, 1.0]]))
+    assert [c for c, _ in sent] == ["REMNANT_TRUTH"] * 2 and pub.sent == 2
+    m = lcm_types().plant_truth_t.decode(sent[1][1])
+    assert m.node == 3 and m.n == 2 and list(m.channel) == [0, 1] and list(m.remnant) == [0.125, 1.0]
