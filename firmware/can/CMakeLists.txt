@@ -10,6 +10,7 @@ foreach(v IN ITEMS "remnant_can;remnant_core" "remnant_can_1024;remnant_core_102
   list(GET v 0 name)
   list(GET v 1 core)
   add_library(${name} STATIC
+    ${CMAKE_CURRENT_LIST_DIR}/src/auth.c
     ${CMAKE_CURRENT_LIST_DIR}/src/cmac.c
     ${CMAKE_CURRENT_LIST_DIR}/src/glue.c
     ${CMAKE_CURRENT_LIST_DIR}/src/queue.c

@@ -148,6 +148,9 @@ class Error(IntEnum):
     STALE_MEASUREMENT = -38
     DUPLICATE_NODE = -39
     RX_OVERFLOW = -40
+    NOT_AUTHENTICATED = -41
+    BAD_MAC = -42
+    REPLAYED = -43
 
 class RunEvent(IntEnum):
     'run_event_t.event'
@@ -264,6 +267,9 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
         Error.STALE_MEASUREMENT: 'measurement whose Seq is not the drive frame that asked that channel for one: counted, never acted on',
         Error.DUPLICATE_NODE: "a Heartbeat with this node's identifier from another sender: the node drives nothing (Detail = the identifier)",
         Error.RX_OVERFLOW: 'received frames the kernel / controller dropped (Detail = how many)',
+        Error.NOT_AUTHENTICATED: 'the node has a key: a command that moves the mirror must come as SecuredCommand / SecuredTargets (QUERY, GET_PARAM, STOP, ABORT need none)',
+        Error.BAD_MAC: "SecuredCommand / SecuredTargets whose MAC does not verify with the node's key (or the node has no key)",
+        Error.REPLAYED: 'SecuredCommand / SecuredTargets whose Freshness is not above the last accepted one: a replay, refused (Detail = the last accepted)',
     },
     RunEvent: {
         RunEvent.START: '',
@@ -304,6 +310,8 @@ class Message(IntEnum):
     NODE_COMMAND = 0x020
     COMMAND_ACK = 0x030
     SET_TARGETS = 0x040
+    SECURED_COMMAND = 0x050
+    SECURED_TARGETS = 0x060
     DRIVE_SEGMENTS = 0x100
     MEASUREMENTS = 0x110
     CHANNEL_STATUS = 0x200
@@ -315,6 +323,8 @@ MESSAGE_NAMES: dict[Message, str] = {
     Message.NODE_COMMAND: 'NodeCommand',
     Message.COMMAND_ACK: 'CommandAck',
     Message.SET_TARGETS: 'SetTargets',
+    Message.SECURED_COMMAND: 'SecuredCommand',
+    Message.SECURED_TARGETS: 'SecuredTargets',
     Message.DRIVE_SEGMENTS: 'DriveSegments',
     Message.MEASUREMENTS: 'Measurements',
     Message.CHANNEL_STATUS: 'ChannelStatus',
@@ -325,6 +335,8 @@ LENGTHS: dict[str, int] = {
     'NodeCommand': 12,
     'CommandAck': 8,
     'SetTargets': 64,
+    'SecuredCommand': 20,
+    'SecuredTargets': 64,
     'DriveSegments': 64,
     'Measurements': 64,
     'ChannelStatus': 64,
@@ -333,6 +345,7 @@ LENGTHS: dict[str, int] = {
 }
 SLOTS: dict[str, int] = {
     'SetTargets': 15,
+    'SecuredTargets': 13,
     'DriveSegments': 15,
     'Measurements': 15,
     'ChannelStatus': 7,
@@ -378,6 +391,25 @@ FIELDS: dict[str, dict[str, Field]] = {
         'Channel': Field('Channel', 16, 10, False, 1.0, '', 0, 1023, None, True),
         'Target': Field('Target', 26, 22, True, 9.5367431640625e-07, 'FS', -2097152, 2097151, None, True),
     },
+    'SecuredCommand': {
+        'Opcode': Field('Opcode', 0, 8, False, 1.0, '', 0, 255, 'Opcode', False),
+        'Seq': Field('Seq', 8, 8, False, 1.0, '', 0, 255, None, False),
+        'ChannelFirst': Field('ChannelFirst', 16, 16, False, 1.0, '', 0, 1023, None, False),
+        'ChannelCount': Field('ChannelCount', 32, 16, False, 1.0, '', 0, 1024, None, False),
+        'Law': Field('Law', 48, 8, False, 1.0, '', 0, 255, 'Law', False),
+        'ParamId': Field('ParamId', 56, 8, False, 1.0, '', 0, 255, 'ParamId', False),
+        'Value': Field('Value', 64, 32, True, 1.0, '', -2147483648, 2147483647, None, False),
+        'Freshness': Field('Freshness', 96, 32, False, 1.0, '', 0, 4294967295, None, False),
+        'Mac': Field('Mac', 128, 32, False, 1.0, '', 0, 4294967295, None, False),
+    },
+    'SecuredTargets': {
+        'Seq': Field('Seq', 0, 8, False, 1.0, '', 0, 255, None, False),
+        'Count': Field('Count', 8, 8, False, 1.0, '', 1, 13, None, False),
+        'Freshness': Field('Freshness', 16, 32, False, 1.0, '', 0, 4294967295, None, False),
+        'Mac': Field('Mac', 48, 32, False, 1.0, '', 0, 4294967295, None, False),
+        'Channel': Field('Channel', 80, 10, False, 1.0, '', 0, 1023, None, True),
+        'Target': Field('Target', 90, 22, True, 9.5367431640625e-07, 'FS', -2097152, 2097151, None, True),
+    },
     'DriveSegments': {
         'Count': Field('Count', 0, 8, False, 1.0, '', 1, 15, None, False),
         'Seq': Field('Seq', 8, 8, False, 1.0, '', 0, 255, None, False),
@@ -421,6 +453,7 @@ FIELDS: dict[str, dict[str, Field]] = {
 }
 SLOT_BITS: dict[str, int] = {
     'SetTargets': 32,
+    'SecuredTargets': 32,
     'DriveSegments': 32,
     'Measurements': 32,
     'ChannelStatus': 72,

@@ -18,13 +18,14 @@ int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t
 
 size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap)
 {
-    const uint32_t bases[4] = {RM_WIRE_NODE_COMMAND_BASE, RM_WIRE_SET_TARGETS_BASE,
-                               RM_WIRE_MEASUREMENTS_BASE, RM_WIRE_HEARTBEAT_BASE};
+    const uint32_t bases[RM_CAN_RX_IDS] = {RM_WIRE_NODE_COMMAND_BASE, RM_WIRE_SET_TARGETS_BASE,
+                                           RM_WIRE_MEASUREMENTS_BASE, RM_WIRE_HEARTBEAT_BASE,
+                                           RM_WIRE_SECURED_COMMAND_BASE, RM_WIRE_SECURED_TARGETS_BASE};
     size_t n = 0;
     if (g == NULL || ids == NULL) {
         return 0;
     }
-    for (; n < 4U && n < cap; n++) {
+    for (; n < RM_CAN_RX_IDS && n < cap; n++) {
         ids[n] = rm_can_id(bases[n], g->node);
     }
     return n;

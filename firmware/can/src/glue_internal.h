@@ -16,6 +16,13 @@ int rm_can_q_error(rm_can_glue_t *g, int code, uint16_t channel, uint32_t detail
 /* An empty FD frame of this node with the given message base. */
 void rm_can_frame_init(rm_can_frame_t *f, uint32_t base, uint8_t node);
 
+/* auth.c: 1 for the opcodes that never move the mirror (QUERY, GET_PARAM, STOP, ABORT). */
+int rm_can_op_safe(uint8_t opcode);
+/* auth.c: the truncated CMAC of a secured frame (packed with Mac = 0) and its freshness: 0, or
+ * -RM_CAN_ERR_BAD_MAC (also without a key) / -RM_CAN_ERR_REPLAYED (counted). */
+int rm_can_auth_check(rm_can_glue_t *g, uint32_t id, const uint8_t *frame, uint8_t len, uint32_t mac,
+                      uint32_t freshness);
+
 /* Advance the glue's clock (uptime accumulates across uint32 wraps). */
 void rm_can_clock(rm_can_glue_t *g, uint32_t now_us);
 

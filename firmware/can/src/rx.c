@@ -8,6 +8,7 @@ _Static_assert(RM_WIRE_SET_TARGETS_SLOTS == RM_WIRE_SET_TARGETS_COUNT_MAX &&
                RM_WIRE_MEASUREMENTS_SLOTS == RM_WIRE_MEASUREMENTS_COUNT_MAX,
                "Count ranges over every slot");
 _Static_assert(RM_CAN_RX_ROOM >= 1U, "a CommandAck needs room");
+_Static_assert(RM_WIRE_SECURED_TARGETS_COUNT_MAX == RM_WIRE_SECURED_TARGETS_SLOTS, "Count ranges over every slot");
 
 /* 1 if the parameter is node wide (SET_PARAM ignores the channel range): the schema's scope. */
 static int param_node_wide(uint8_t id)
@@ -47,7 +48,7 @@ static int32_t reject_detail(int r, const rm_command_t *cmd)
 }
 
 /* Executes a decoded command; *detail = what the CommandAck reports on success. */
-static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command_t *cmd,
+static int run_command(rm_can_glue_t *g, rm_core_t *core, const rm_command_t *cmd, int authenticated,
                        int32_t *detail)
 {
     int r;
@@ -55,9 +56,12 @@ static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command
         return -RM_ERR_BAD_OPCODE; /* reserved for the ack of a SetTargets frame */
     }
     /* after rm_can_shutdown, or while another node has this number, nothing may move the
-     * mirror: only reads and ABORT / STOP */
-    const int safe = cmd->opcode == RM_OP_QUERY || cmd->opcode == RM_OP_GET_PARAM ||
-                     cmd->opcode == RM_OP_ABORT || cmd->opcode == RM_OP_STOP;
+     * mirror: only reads and ABORT / STOP; with a key, the others must be authenticated */
+    const int safe = rm_can_op_safe(cmd->opcode);
+    if (!safe && g->auth_on && !authenticated) {
+        g->count.rx_unauthenticated++;
+        return -RM_CAN_ERR_NOT_AUTHENTICATED;
+    }
     if (g->shutting_down && !safe) {
         return -RM_ERR_STATE;
     }
@@ -78,10 +82,24 @@ static int run_command(const rm_can_glue_t *g, rm_core_t *core, const rm_command
     return r;
 }
 
+/* Runs a decoded command and queues its CommandAck. */
+static int execute(rm_can_glue_t *g, rm_core_t *core, const rm_command_t *cmd, int authenticated)
+{
+    int32_t detail = 0;
+    const int r = run_command(g, core, cmd, authenticated, &detail);
+    if (r == -RM_ERR_CHANNELS_FAULTED) {
+        detail = (int32_t)rm_core_command_affected(core); /* how many are in FAULT */
+    } else if (r != 0) {
+        g->count.rx_malformed++;
+        detail = reject_detail(r, cmd);
+    }
+    (void)rm_can_q_ack(g, cmd->seq, cmd->opcode, r, detail);
+    return r;
+}
+
 static int on_command(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, uint8_t len)
 {
     rm_wire_node_command_t m;
-    int32_t detail = 0;
 
     if (len != RM_WIRE_NODE_COMMAND_LENGTH) {
         g->count.rx_malformed++;
@@ -101,58 +119,128 @@ static int on_command(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, ui
                               .law = m.law,
                               .param_id = m.param_id,
                               .value = m.value};
-    const int r = run_command(g, core, &cmd, &detail);
-    if (r == -RM_ERR_CHANNELS_FAULTED) {
-        detail = (int32_t)rm_core_command_affected(core); /* how many are in FAULT */
-    } else if (r != 0) {
+    return execute(g, core, &cmd, 0);
+}
+
+/* SecuredCommand: NodeCommand + Freshness + Mac (auth.c checks both), then as NodeCommand. */
+static int on_secured_command(rm_can_glue_t *g, rm_core_t *core, uint32_t id, const uint8_t *data, uint8_t len)
+{
+    rm_wire_secured_command_t m;
+    uint8_t frame[RM_WIRE_SECURED_COMMAND_LENGTH];
+
+    if (len != RM_WIRE_SECURED_COMMAND_LENGTH) {
         g->count.rx_malformed++;
-        detail = reject_detail(r, &cmd);
+        if (len >= 2U) {
+            (void)rm_can_q_ack(g, data[1], data[0], -RM_CAN_ERR_BAD_LENGTH, len);
+        } else {
+            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE, id);
+        }
+        return -RM_CAN_ERR_BAD_LENGTH;
     }
-    (void)rm_can_q_ack(g, cmd.seq, cmd.opcode, r, detail);
+    (void)rm_wire_secured_command_unpack(&m, data, len);
+    const uint32_t mac = m.mac;
+    m.mac = 0;
+    (void)rm_wire_secured_command_pack(frame, sizeof frame, &m);
+    const int a = rm_can_auth_check(g, id, frame, len, mac, m.freshness);
+    if (a < 0) {
+        (void)rm_can_q_ack(g, m.seq, m.opcode, a, a == -RM_CAN_ERR_REPLAYED ? (int32_t)g->freshness : 0);
+        return a;
+    }
+    const rm_command_t cmd = {.opcode = m.opcode,
+                              .seq = m.seq,
+                              .channel_first = m.channel_first,
+                              .channel_count = m.channel_count,
+                              .law = m.law,
+                              .param_id = m.param_id,
+                              .value = m.value};
+    return execute(g, core, &cmd, 1);
+}
+
+/* The targets of a SetTargets / SecuredTargets frame (slots already in t[0 .. count) where
+ * count <= max): checked, applied, acked (opcode 64). */
+static int apply_targets(rm_can_glue_t *g, rm_core_t *core, uint8_t seq, uint8_t count, uint8_t max,
+                         const rm_target_t *t, int authenticated)
+{
+    int r;
+    if (count < 1U || count > max) {
+        g->count.rx_malformed++;
+        (void)rm_can_q_ack(g, seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_CAN_ERR_BAD_COUNT, count);
+        return -RM_CAN_ERR_BAD_COUNT;
+    }
+    for (size_t k = 0; k < count; k++) {
+        if (t[k].channel >= g->channels) {
+            g->count.rx_malformed++;
+            (void)rm_can_q_ack(g, seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_ERR_BAD_CHANNEL, t[k].channel);
+            return -RM_ERR_BAD_CHANNEL;
+        }
+    }
+    if (g->auth_on && !authenticated) {
+        g->count.rx_unauthenticated++;
+        r = -RM_CAN_ERR_NOT_AUTHENTICATED; /* a target is motion */
+    } else {
+        r = g->shutting_down      ? -RM_ERR_STATE
+            : rm_can_duplicate(g) ? -RM_CAN_ERR_DUPLICATE_NODE
+                                  : rm_core_set_targets(core, t, count);
+    }
+    if (r != 0) {
+        g->count.rx_malformed++;
+    }
+    (void)rm_can_q_ack(g, seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, r, r == 0 ? count : 0);
     return r;
+}
+
+/* A targets frame of the wrong length: a negative ack if its Seq (byte 0) is readable. */
+static int targets_bad_length(rm_can_glue_t *g, uint32_t id, const uint8_t *data, uint8_t len)
+{
+    g->count.rx_malformed++;
+    if (len >= 1U) {
+        (void)rm_can_q_ack(g, data[0], RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_CAN_ERR_BAD_LENGTH, len);
+    } else {
+        (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE, id);
+    }
+    return -RM_CAN_ERR_BAD_LENGTH;
 }
 
 static int on_targets(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, uint8_t len)
 {
     rm_wire_set_targets_t m;
     rm_target_t t[RM_WIRE_SET_TARGETS_SLOTS];
-    int r;
 
     if (len != RM_WIRE_SET_TARGETS_LENGTH) {
-        g->count.rx_malformed++;
-        if (len >= 1U) { /* Seq is readable */
-            (void)rm_can_q_ack(g, data[0], RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_CAN_ERR_BAD_LENGTH,
-                               len);
-        } else {
-            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE,
-                                 rm_can_id(RM_WIRE_SET_TARGETS_BASE, g->node));
-        }
-        return -RM_CAN_ERR_BAD_LENGTH;
+        return targets_bad_length(g, rm_can_id(RM_WIRE_SET_TARGETS_BASE, g->node), data, len);
     }
     (void)rm_wire_set_targets_unpack(&m, data, len);
-    if (m.count < RM_WIRE_SET_TARGETS_COUNT_MIN || m.count > RM_WIRE_SET_TARGETS_COUNT_MAX) {
-        g->count.rx_malformed++;
-        (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_CAN_ERR_BAD_COUNT, m.count);
-        return -RM_CAN_ERR_BAD_COUNT;
-    }
-    for (size_t k = 0; k < m.count; k++) {
-        if (m.slot[k].channel >= g->channels) {
-            g->count.rx_malformed++;
-            (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, -RM_ERR_BAD_CHANNEL,
-                               m.slot[k].channel);
-            return -RM_ERR_BAD_CHANNEL;
-        }
+    for (size_t k = 0; k < RM_WIRE_SET_TARGETS_SLOTS; k++) {
         t[k].channel = m.slot[k].channel;
         t[k].target = m.slot[k].target;
     }
-    r = g->shutting_down      ? -RM_ERR_STATE
-        : rm_can_duplicate(g) ? -RM_CAN_ERR_DUPLICATE_NODE
-                              : rm_core_set_targets(core, t, m.count);
-    if (r != 0) {
-        g->count.rx_malformed++;
+    return apply_targets(g, core, m.seq, m.count, RM_WIRE_SET_TARGETS_COUNT_MAX, t, 0);
+}
+
+static int on_secured_targets(rm_can_glue_t *g, rm_core_t *core, uint32_t id, const uint8_t *data, uint8_t len)
+{
+    rm_wire_secured_targets_t m;
+    rm_target_t t[RM_WIRE_SECURED_TARGETS_SLOTS];
+    uint8_t frame[RM_WIRE_SECURED_TARGETS_LENGTH];
+
+    if (len != RM_WIRE_SECURED_TARGETS_LENGTH) {
+        return targets_bad_length(g, id, data, len);
     }
-    (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, r, r == 0 ? m.count : 0);
-    return r;
+    (void)rm_wire_secured_targets_unpack(&m, data, len);
+    const uint32_t mac = m.mac;
+    m.mac = 0;
+    (void)rm_wire_secured_targets_pack(frame, sizeof frame, &m);
+    const int a = rm_can_auth_check(g, id, frame, len, mac, m.freshness);
+    if (a < 0) {
+        (void)rm_can_q_ack(g, m.seq, RM_WIRE_OPCODE_ACK_SET_TARGETS, a,
+                           a == -RM_CAN_ERR_REPLAYED ? (int32_t)g->freshness : 0);
+        return a;
+    }
+    for (size_t k = 0; k < RM_WIRE_SECURED_TARGETS_SLOTS; k++) {
+        t[k].channel = m.slot[k].channel;
+        t[k].target = m.slot[k].target;
+    }
+    return apply_targets(g, core, m.seq, m.count, RM_WIRE_SECURED_TARGETS_COUNT_MAX, t, 1);
 }
 
 /* The NodeError code for one measurement slot (0: accepted). */
@@ -244,6 +332,12 @@ int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint
     case RM_WIRE_SET_TARGETS_BASE:
         g->count.rx_frames++;
         return on_targets(g, core, data, len);
+    case RM_WIRE_SECURED_COMMAND_BASE:
+        g->count.rx_frames++;
+        return on_secured_command(g, core, id, data, len);
+    case RM_WIRE_SECURED_TARGETS_BASE:
+        g->count.rx_frames++;
+        return on_secured_targets(g, core, id, data, len);
     case RM_WIRE_MEASUREMENTS_BASE:
         g->count.rx_frames++;
         return on_measurements(g, core, now_us, id, data, len);

@@ -6,6 +6,7 @@ add_executable(remnant-node
   socketcan.c
   loop.c
   tablefile.c
+  keyfile.c
   node.c)
 target_link_libraries(remnant-node PRIVATE remnant_can remnant_core)
 target_compile_options(remnant-node PRIVATE -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "keyfile.h"
 #include "loop.h"
 #include "node.h"
 #include "options.h"
@@ -23,7 +24,7 @@ int main(int argc, char **argv)
     rm_loop_stats_t stats;
     rm_loop_app_t app;
     uint8_t *blob = NULL;
-    uint32_t ids[4];
+    uint32_t ids[RM_CAN_RX_IDS];
     size_t n_ids;
     char msg[256];
     int fd;
@@ -70,6 +71,16 @@ int main(int argc, char **argv)
         free(blob);
         return 1;
     }
+    if (opts.key_file != NULL) {
+        uint8_t key[16];
+        if (rm_keyfile_load(opts.key_file, key, msg, sizeof msg) != 0) {
+            fprintf(stderr, "remnant-node: %s\n", msg);
+            free(blob);
+            return 1;
+        }
+        rm_can_set_key(&g_node.glue, key);
+        memset(key, 0, sizeof key);
+    }
     n_ids = rm_can_rx_ids(&g_node.glue, ids, sizeof ids / sizeof ids[0]);
     fd = rm_socketcan_open(opts.bus, ids, n_ids, msg, sizeof msg);
     if (fd < 0) {
@@ -78,11 +89,12 @@ int main(int argc, char **argv)
         return 1;
     }
     printf("remnant-node: node %u on %s: %u channels, %u amplifiers, tick %u us, table %s "
-           "(A_max %d.%03d V)\n",
+           "(A_max %d.%03d V), commands %s\n",
            (unsigned)opts.node, opts.bus, (unsigned)opts.channels, (unsigned)opts.amplifiers,
            (unsigned)opts.tick_us, opts.table != NULL ? opts.table : "built-in uniform",
            (int)(table.a_max / RM_VOLT_ONE),
-           (int)(((table.a_max % RM_VOLT_ONE) * 1000) / RM_VOLT_ONE));
+           (int)(((table.a_max % RM_VOLT_ONE) * 1000) / RM_VOLT_ONE),
+           opts.key_file != NULL ? "authenticated" : "not authenticated (no --key-file)");
 
     app = rm_node_app(&g_node);
     r = rm_loop_run(fd, opts.tick_us, &app, &stats, msg, sizeof msg);

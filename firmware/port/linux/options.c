@@ -33,6 +33,10 @@ void rm_options_usage(FILE *f)
             "                        driven at once), 1..C (default %u)\n"
             "  -T, --table PATH      Everett table blob written by `remnant table build -o PATH`\n"
             "                        (default: built-in uniform Preisach table, A_max %d V)\n"
+            "  -k, --key-file PATH   command key, 32 hex digits (`openssl rand -hex 16`): commands\n"
+            "                        that move the mirror must then be SecuredCommand /\n"
+            "                        SecuredTargets signed with it (remnant --key-file /\n"
+            "                        REMNANT_KEY_FILE); default: no key, no authentication\n"
             "  -v, --verbose         print frame counters at exit\n"
             "  -V, --version         print the firmware and protocol versions and exit\n"
             "  -h, --help            show this help and exit\n"
@@ -67,6 +71,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
         {"tick-us", required_argument, NULL, 't'},
         {"amplifiers", required_argument, NULL, 'a'},
         {"table", required_argument, NULL, 'T'},
+        {"key-file", required_argument, NULL, 'k'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
@@ -84,7 +89,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
     optind = 1;
     opterr = 0;
     for (;;) {
-        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:vhV", longopts, NULL);
+        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:k:vhV", longopts, NULL);
         if (c == -1) {
             break;
         }
@@ -129,6 +134,9 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
             break;
         case 'T':
             opts->table = optarg;
+            break;
+        case 'k':
+            opts->key_file = optarg;
             break;
         case 'v':
             opts->verbose = 1;

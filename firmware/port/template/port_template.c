@@ -117,7 +117,7 @@ static int load_table(rm_table_t *table)
 static int start(rm_table_t *table)
 {
     rm_core_config_t cfg;
-    uint32_t ids[4];
+    uint32_t ids[RM_CAN_RX_IDS];
     int r = load_table(table);
     if (r != 0) {
         return r;

@@ -322,12 +322,14 @@ static void start_all(fixture_t *x, int32_t target)
 static void test_rx_ids_are_the_nodes_inputs(void **state)
 {
     fixture_t *x = *state;
-    uint32_t ids[5] = {0};
-    assert_int_equal(rm_can_rx_ids(&x->glue, ids, 5), 4);
+    uint32_t ids[RM_CAN_RX_IDS + 1] = {0};
+    assert_int_equal(rm_can_rx_ids(&x->glue, ids, RM_CAN_RX_IDS + 1), 6);
     assert_int_equal(ids[0], RM_WIRE_NODE_COMMAND_BASE + NODE);
     assert_int_equal(ids[1], RM_WIRE_SET_TARGETS_BASE + NODE);
     assert_int_equal(ids[2], RM_WIRE_MEASUREMENTS_BASE + NODE);
     assert_int_equal(ids[3], RM_WIRE_HEARTBEAT_BASE + NODE); /* a duplicate's */
+    assert_int_equal(ids[4], RM_WIRE_SECURED_COMMAND_BASE + NODE);
+    assert_int_equal(ids[5], RM_WIRE_SECURED_TARGETS_BASE + NODE);
     assert_int_equal(rm_can_rx_ids(&x->glue, ids, 1), 1);
 }
 
@@ -402,6 +404,114 @@ static void test_duplicate_node_refuses_to_drive(void **state)
     assert_int_equal(rm_can_duplicate(&x->glue), 0);
     assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 11}), 0);
     assert_int_equal(counters(x).duplicates, 1);
+}
+
+/* ---------------------------------------------------------------- authenticated commands */
+static const uint8_t KEY[16] = {0x2b, 0x7e, 0x15, 0x16, 0x28, 0xae, 0xd2, 0xa6,
+                                0xab, 0xf7, 0x15, 0x88, 0x09, 0xcf, 0x4f, 0x3c};
+
+/* Mac of a secured frame packed with Mac = 0, as the host computes it (schema doc) */
+static uint32_t sign(uint32_t base, const uint8_t *frame, uint8_t len)
+{
+    rm_cmac_key_t k;
+    uint8_t msg[2 + RM_CAN_MAX_DLEN], tag[16];
+    const uint32_t id = base + NODE;
+    rm_cmac_init(&k, KEY);
+    msg[0] = (uint8_t)id;
+    msg[1] = (uint8_t)(id >> 8);
+    memcpy(&msg[2], frame, len);
+    rm_cmac(&k, msg, 2U + len, tag);
+    return (uint32_t)tag[0] | ((uint32_t)tag[1] << 8) | ((uint32_t)tag[2] << 16) | ((uint32_t)tag[3] << 24);
+}
+
+static int secured_command(fixture_t *x, rm_wire_secured_command_t m, int flip_bit)
+{
+    uint8_t d[RM_WIRE_SECURED_COMMAND_LENGTH];
+    m.mac = 0;
+    assert_int_equal(rm_wire_secured_command_pack(d, sizeof d, &m), sizeof d);
+    m.mac = sign(RM_WIRE_SECURED_COMMAND_BASE, d, sizeof d);
+    assert_int_equal(rm_wire_secured_command_pack(d, sizeof d, &m), sizeof d);
+    if (flip_bit >= 0) d[flip_bit / 8] ^= (uint8_t)(1U << (flip_bit % 8));
+    return rx(x, RM_WIRE_SECURED_COMMAND_BASE, d, sizeof d);
+}
+
+/* without a key: plain commands as before, secured ones refused (nothing verifies) */
+static void test_auth_off_by_default(void **state)
+{
+    fixture_t *x = *state;
+    drain(x);
+    assert_int_equal(secured_command(x, (rm_wire_secured_command_t){.opcode = RM_OP_START, .seq = 1, .freshness = 5}, -1),
+                     -RM_CAN_ERR_BAD_MAC);
+    expect_single_ack(x, 1, RM_OP_START, RM_WIRE_ERROR_BAD_MAC, 0);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 2}), 0);
+    expect_single_ack(x, 2, RM_OP_START, 0, CHANNELS);
+}
+
+/* with a key: moving commands only authenticated and fresh; reads, STOP, ABORT always */
+static void test_auth_commands(void **state)
+{
+    fixture_t *x = *state;
+    rm_can_set_key(&x->glue, KEY);
+    drain(x);
+    const uint16_t slew = rm_core_slew(&x->core);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_START, .seq = 1}), -RM_CAN_ERR_NOT_AUTHENTICATED);
+    expect_single_ack(x, 1, RM_OP_START, RM_WIRE_ERROR_NOT_AUTHENTICATED, 0);
+    assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = RM_OP_SET_PARAM, .seq = 2,
+                                                         .param_id = RM_WIRE_PARAM_ID_SLEW, .value = 9000}),
+                     -RM_CAN_ERR_NOT_AUTHENTICATED);
+    expect_single_ack(x, 2, RM_OP_SET_PARAM, RM_WIRE_ERROR_NOT_AUTHENTICATED, 0);
+    assert_int_equal(rm_core_slew(&x->core), slew);
+    for (uint8_t op = RM_OP_STOP; op <= RM_OP_QUERY; op++) { /* STOP, ABORT, QUERY */
+        assert_int_equal(command(x, (rm_wire_node_command_t){.opcode = op, .seq = 3}), 0);
+        drain(x);
+    }
+    const rm_wire_set_targets_t plain = {.seq = 4, .count = 1, .slot = {{.channel = 0, .target = RM_Y_ONE / 4}}};
+    assert_int_equal(targets(x, &plain), -RM_CAN_ERR_NOT_AUTHENTICATED);
+    drain(x);
+    assert_int_equal(channel(x, 0).target, 0);
+    /* authenticated and fresh: accepted */
+    const rm_wire_secured_command_t all = {.opcode = RM_OP_SET_TARGET_ALL, .seq = 5, .value = RM_Y_ONE / 8, .freshness = 100};
+    assert_int_equal(secured_command(x, all, -1), 0);
+    expect_single_ack(x, 5, RM_OP_SET_TARGET_ALL, 0, CHANNELS);
+    assert_int_equal(channel(x, 1).target, RM_Y_ONE / 8);
+    /* the same frame again: a replay */
+    assert_int_equal(secured_command(x, all, -1), -RM_CAN_ERR_REPLAYED);
+    expect_single_ack(x, 5, RM_OP_SET_TARGET_ALL, RM_WIRE_ERROR_REPLAYED, 100);
+    /* any changed bit of a fresh frame (freshness bits too): a bad MAC, the counter unchanged */
+    const rm_wire_secured_command_t start = {.opcode = RM_OP_START, .seq = 6, .freshness = 101};
+    for (int bit = 0; bit < 8 * RM_WIRE_SECURED_COMMAND_LENGTH; bit += 7) {
+        assert_int_equal(secured_command(x, start, bit), -RM_CAN_ERR_BAD_MAC);
+        drain(x);
+    }
+    assert_int_equal(channel(x, 0).state, RM_STATE_IDLE);
+    assert_int_equal(secured_command(x, start, -1), 0);
+    expect_single_ack(x, 6, RM_OP_START, 0, CHANNELS);
+    assert_int_equal(channel(x, 0).state, RM_STATE_RESET);
+    assert_true(counters(x).rx_unauthenticated >= 4U);
+}
+
+static void test_auth_targets(void **state)
+{
+    fixture_t *x = *state;
+    rm_can_set_key(&x->glue, KEY);
+    drain(x);
+    rm_wire_secured_targets_t m = {.seq = 7, .count = 13, .freshness = 1};
+    for (uint8_t k = 0; k < 13; k++) {
+        m.slot[k].channel = (uint16_t)(k % CHANNELS);
+        m.slot[k].target = RM_Y_ONE / 16 * (k % CHANNELS);
+    }
+    uint8_t d[RM_WIRE_SECURED_TARGETS_LENGTH];
+    assert_int_equal(rm_wire_secured_targets_pack(d, sizeof d, &m), sizeof d);
+    m.mac = sign(RM_WIRE_SECURED_TARGETS_BASE, d, sizeof d);
+    assert_int_equal(rm_wire_secured_targets_pack(d, sizeof d, &m), sizeof d);
+    assert_int_equal(rx(x, RM_WIRE_SECURED_TARGETS_BASE, d, sizeof d), 0);
+    expect_single_ack(x, 7, RM_WIRE_OPCODE_ACK_SET_TARGETS, 0, 13);
+    assert_int_equal(channel(x, 3).target, RM_Y_ONE / 16 * 3);
+    d[20] ^= 1U; /* a target changed in flight */
+    assert_int_equal(rx(x, RM_WIRE_SECURED_TARGETS_BASE, d, sizeof d), -RM_CAN_ERR_BAD_MAC);
+    expect_single_ack(x, 7, RM_WIRE_OPCODE_ACK_SET_TARGETS, RM_WIRE_ERROR_BAD_MAC, 0);
+    assert_int_equal(rx(x, RM_WIRE_SECURED_TARGETS_BASE, d, 12), -RM_CAN_ERR_BAD_LENGTH);
+    expect_single_ack(x, 7, RM_WIRE_OPCODE_ACK_SET_TARGETS, RM_WIRE_ERROR_BAD_LENGTH, 12);
 }
 
 /* frames the kernel dropped: counted into the heartbeat, one RX_OVERFLOW NodeError */
@@ -1352,6 +1462,9 @@ int main(void)
         T(test_drive_frames_full_measures_grouped),
         T(test_forged_measurements_never_iterate),
         T(test_duplicate_node_refuses_to_drive),
+        T(test_auth_off_by_default),
+        T(test_auth_commands),
+        T(test_auth_targets),
         T(test_rx_dropped_counted_and_reported),
         T(test_fault_cause_start_refused_clear),
         T(test_measurements_stop_reported),

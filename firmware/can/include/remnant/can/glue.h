@@ -54,6 +54,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "remnant/can/cmac.h"
 #include "remnant/can/frame.h"
 #include "remnant/core.h"
 
@@ -89,9 +90,13 @@ enum {
     RM_CAN_ERR_MEASUREMENT_TIMEOUT = 37,
     RM_CAN_ERR_STALE_MEASUREMENT = 38,
     RM_CAN_ERR_DUPLICATE_NODE = 39,
-    RM_CAN_ERR_RX_OVERFLOW = 40
+    RM_CAN_ERR_RX_OVERFLOW = 40,
+    RM_CAN_ERR_NOT_AUTHENTICATED = 41,
+    RM_CAN_ERR_BAD_MAC = 42,
+    RM_CAN_ERR_REPLAYED = 43
 };
 
+#define RM_CAN_RX_IDS 6U /* identifiers a node receives (rm_can_rx_ids) */
 #define RM_CAN_MEAS_ASKED 0x100U /* meas_seq: a measurement is awaited */
 #ifndef RM_CAN_DUPLICATE_HOLD_US
 #define RM_CAN_DUPLICATE_HOLD_US 3000000U /* refuse to drive this long after a duplicate's heartbeat */
@@ -110,6 +115,7 @@ typedef struct rm_can_counters {
     uint32_t rx_unexpected;   /* measurements no channel asked for (never acted on) */
     uint32_t rx_stale;        /* measurements whose Seq is not the drive frame that asked for them */
     uint32_t duplicates;      /* times another sender was seen using this node's number */
+    uint32_t rx_unauthenticated; /* refused: no / bad MAC, replayed freshness */
 } rm_can_counters_t;
 
 /* A wait for a fuller frame: since when (valid while on). */
@@ -147,6 +153,9 @@ typedef struct rm_can_glue {
     uint32_t faults_seen;         /* rm_core_faults().count already reported */
     uint32_t dup_seen;            /* last heartbeat with our identifier from another sender */
     uint8_t dup_on;               /* dup_seen is valid */
+    uint8_t auth_on;              /* a key is set: moving commands must be authenticated */
+    uint32_t freshness;           /* the last accepted Freshness of a secured frame */
+    rm_cmac_key_t key;
     uint32_t stops_seen;          /* rm_core_faults().stops already reported */
     rm_can_counters_t count;
 } rm_can_glue_t;
@@ -156,8 +165,9 @@ typedef struct rm_can_glue {
 int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t now_us);
 
 /* The identifiers this node receives (for hardware / kernel filters): writes up to cap ids
- * (NodeCommand, SetTargets, Measurements and Heartbeat of this node: its own heartbeat from
- * another sender means a duplicate node number) and returns how many (4). */
+ * (NodeCommand, SetTargets, Measurements, Heartbeat of this node: its own heartbeat from
+ * another sender means a duplicate node number, SecuredCommand, SecuredTargets) and returns
+ * how many (RM_CAN_RX_IDS). */
 size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap);
 
 /* One received frame (any id: frames not addressed to this node are ignored, returning 0).
@@ -174,6 +184,15 @@ int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_fr
  * room; frames handled anyway are answered as far as the queue allows, the rest counted and
  * reported (TX_OVERFLOW NodeError, Heartbeat.FramesDropped). */
 int rm_can_rx_ready(const rm_can_glue_t *g);
+
+/* The node's command key (16 bytes, AES-128), or NULL: authentication off (the default). With a
+ * key, NodeCommand / SetTargets that move the mirror (everything but QUERY, GET_PARAM, STOP,
+ * ABORT) are refused with NOT_AUTHENTICATED and must come as SecuredCommand / SecuredTargets:
+ * Mac = the first 4 bytes of AES-CMAC(key, id as 2 bytes little endian + the frame packed with
+ * Mac = 0), Freshness above the last accepted one (else REPLAYED; a bad MAC: BAD_MAC). The
+ * freshness starts at 0 with the key (a port that persists it across restarts stops replays of
+ * frames recorded before). Without a key secured frames are refused (BAD_MAC). */
+void rm_can_set_key(rm_can_glue_t *g, const uint8_t *key);
 
 /* 1 while another node with this node's number was heard within RM_CAN_DUPLICATE_HOLD_US: every
  * channel was aborted on the first of its heartbeats (DUPLICATE_NODE NodeError, Detail = the
