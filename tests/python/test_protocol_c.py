@@ -162,7 +162,7 @@ int main(void) {
     assert out[3] == "BAD_PARAM|unknown parameter, read-only, or value out of range|null|unknown error"
 
 
-def test_c_header_constants(tmp_path, cdir):
+def test_c_header_constants(tmp_path, cdir, schema):
     src = tmp_path / "consts.c"
     src.write_text(r'''#include "remnant_wire.h"
 #include <stdio.h>
@@ -184,7 +184,10 @@ int main(void) {
                    "RM_WIRE_FMT_AFRAC_FRAC_BITS": "19", "RM_WIRE_CHANNEL_STATUS_LAW_BITS": "4",
                    "RM_WIRE_OPCODE_GET_PARAM": "9", "RM_WIRE_ERROR_BAD_PARAM": "-17",
                    "RM_WIRE_PARAM_ID_TOL": "1", "RM_WIRE_DRIVE_SEGMENTS_BASE": str(0x100),
-                   "RM_WIRE_LAW_MAX": "3", "RM_WIRE_ERROR_MIN": "-37", "RM_WIRE_PARAM_COUNT": "15",
+                   "RM_WIRE_LAW_MAX": "3",
+                   # these two grow with the schema: counted from it, not typed in
+                   "RM_WIRE_ERROR_MIN": str(min(v.value for v in schema.enums["Error"].values)),
+                   "RM_WIRE_PARAM_COUNT": str(len(schema.params)),
                    "RM_WIRE_REMNANT_SENSOR_LOST": str(-(1 << 21))}
     from remnant import wire
     rows = [line.split()[1:] for line in out if line.startswith("param ")]
