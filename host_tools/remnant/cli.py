@@ -42,6 +42,18 @@ def one_line(text: str) -> str:
     return " | ".join(ln.strip() for ln in str(text).strip().splitlines() if ln.strip())
 
 
+def console(width: int = 160):
+    """A rich console for a command's tables: a terminal's own width, else (a pipe, a file, a
+    dumb terminal such as the VM's console) ``width`` columns, so no column is cut."""
+    import os
+
+    from rich.console import Console
+
+    if sys.stdout.isatty() and os.environ.get("TERM", "dumb") != "dumb":
+        return Console()
+    return Console(width=width, height=50)
+
+
 class Parser(argparse.ArgumentParser):
     """argparse whose usage errors are :class:`CliError` (one line, exit 2, printed by
     :func:`main`) instead of the usage text and ``sys.exit``."""

@@ -430,7 +430,8 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
 
 
 def run_title(cfg: DemoConfig, out: Path) -> str:
-    return f"law {cfg.law}, Zernike ({cfg.zernike}), run {out.name}"
+    return (f"law {cfg.law}, Zernike ({cfg.zernike}) amplitude {cfg.amplitude:g} FS offset "
+            f"{cfg.offset:g} FS, {cfg.channels} channels, run {out.name}")
 
 
 def config_dict(cfg: DemoConfig) -> dict:
@@ -468,8 +469,9 @@ def stop_name(v: int) -> str:
 
 def print_summary(res: DemoResult) -> None:
     """The node's view (stop reasons, iterations, |e| it measured) and the truth beside it."""
-    from rich.console import Console
     from rich.table import Table
+
+    from remnant.cli import console
 
     s = res.summary
     truth = s["converged_true"] is not None
@@ -494,7 +496,7 @@ def print_summary(res: DemoResult) -> None:
             cells += [f"{np.nanmedian(et):.2e}", f"{np.nanmax(et):.2e}",
                       str(sum(bool(r["converged_true"]) for r in rs))]
         t.add_row(*cells)
-    con = Console(width=160)
+    con = console()
     con.print(t)
     key = (lambda r: -(r["abs_e_true"] or 0.0)) if truth else (lambda r: -abs(r["error"]))
     worst = sorted(res.rows, key=key)[:5]

@@ -138,7 +138,8 @@ def test_log_of_a_node_run_holds_every_frame(vcan, tmp_path):
     assert len(logged) > 50
     assert logged == reader.frames
     ids = {i & BASE_MASK for i, *_ in logged}
-    assert set(Message) - {Message.NODE_ERROR} <= ids
+    # every message of a run, but errors and the authenticated forms (sent only with a key)
+    assert {m for m in Message if not m.name.startswith("SECURED_")} - {Message.NODE_ERROR} <= ids
 
 
 def test_demo_run(vcan, tmp_path):

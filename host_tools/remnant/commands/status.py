@@ -13,6 +13,7 @@ channel faulted (MEASUREMENT_TIMEOUT, SENSOR_LOST, ...; ``remnant clear`` clears
 Amplitudes travel as fractions of the node's A_max; volts use the node's A_max.
 """
 from remnant.argtypes import count, float_in
+from remnant.cli import console
 from remnant.commands._operator import add_bus_args, add_channel_args, channel_range, channel_view, connect
 
 NAME = "status"
@@ -58,15 +59,6 @@ def run(args):
     for note in notes:
         con.print(f"[dim]{note}[/dim]")
     return 0
-
-
-def console():
-    """A rich console; piped output (a file, a test) gets lines wide enough for every column."""
-    import sys
-
-    from rich.console import Console
-
-    return Console() if sys.stdout.isatty() else Console(width=160)
 
 
 def title(args, a_max: float) -> str:
