@@ -111,6 +111,40 @@ def test_faults_have_a_cause_and_clear(vcan, tmp_path):
         r = cli("status", "--bus", vcan, "--node", "2", "--json")
         assert {json.loads(line)["state"] for line in r.stdout.splitlines()} == {"IDLE"}
 
+def test_mirror_wide_shape_over_two_nodes(vcan, tmp_path):
+    """A layout of two nodes: one defocus over the whole mirror, each node its part; started,
+    converged, saved and read back; loaded again onto the nodes it came from."""
+    from remnant import layout, shapes
+
+    lay_file, saved = tmp_path / "mirror.csv", tmp_path / "shape.csv"
+    with h.start_plant(vcan, tmp_path / "plant.log", nodes=(1, 2), channels=16), \
+            h.start_node(vcan, tmp_path / "n1.log", node=1, channels=16), \
+            h.start_node(vcan, tmp_path / "n2.log", node=2, channels=16):
+        r = cli("shape", "layout", str(lay_file), "--nodes", "1,2", "--channels-count", "16")
+        assert r.returncode == 0, r.stderr
+        r = cli("shape", "--bus", vcan, "--layout", str(lay_file), "--zernike", "4",
+                "--amplitude", "0.1", "--offset", "0.15", "--start")
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert "node 1: START accepted" in r.stdout and "node 2: START accepted" in r.stdout
+        deadline = time.monotonic() + 60
+        while True:
+            r = cli("shape", "--bus", vcan, "save", str(saved), "--layout", str(lay_file))
+            assert r.returncode == 0, r.stderr
+            rows = shapes.load_shape(saved)
+            if all(row["state"] == "HOLD" for row in rows) or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+    lay = layout.read(lay_file)
+    want = shapes.zernike_at(2, 0, *lay.pupil(), amplitude=0.1, offset=0.15)
+    by = {(row["node"], row["channel"]): row for row in rows}
+    assert len(rows) == 32 and all(row["stop_reason"] == "CONVERGED" for row in rows), rows
+    for i, (n, ch) in enumerate(zip(lay.node, lay.channel)):
+        row = by[(int(n), int(ch))]
+        assert row["target"] == pytest.approx(want[i], abs=1e-6)
+        assert abs(row["achieved"] - row["target"]) <= PARAMS["tol"].default + 1e-6
+        assert (row["x"], row["y"]) == (lay.x[i], lay.y[i])
+
+
 def test_no_answer_from_a_missing_node(vcan):
     r = cli("start", "--bus", vcan, "--node", "9")
     assert r.returncode == 1  # runtime: the node is silent
