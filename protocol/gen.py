@@ -765,15 +765,8 @@ def _c_put(f: Field, expr: str, ptr: str, at: int) -> str:
     return "{ const uint32_t r = " + raw + "; " + " ".join(parts) + " }"
 
 
-def _c_get(f: Field, lhs: str, ptr: str, at: int) -> str:
-    """Straight-line unpack of one field: its bytes shifted into place, masked, sign-extended."""
-    terms = []
-    for byte, sh in _c_bytes(f, at):
-        b = f"(uint32_t){ptr}[{byte}]"  # the field's bits of this byte go -sh bits up
-        terms.append(b if sh == 0 else (f"({b} << {-sh}u)" if sh < 0 else f"({b} >> {sh}u)"))
-    raw = " | ".join(terms)
-    if f.bits < 32 and not (at % 8 == 0 and f.bits % 8 == 0):  # neighbours' bits share its bytes
-        raw = f"({raw}) & {_c_mask(f.bits)}"
+def _c_assign(f: Field, lhs: str, raw: str) -> str:
+    """``lhs`` = the field's value from ``raw`` (its bits at the bottom, nothing above them)."""
     if f.signed and f.bits == 32:
         get = "rm_wire_sext32(r)"
     elif f.signed:
@@ -788,11 +781,50 @@ def _c_get(f: Field, lhs: str, ptr: str, at: int) -> str:
     return "{ const uint32_t r = " + raw + "; " + f"{lhs} = {get};" + " }"
 
 
+def _c_get(f: Field, lhs: str, ptr: str, at: int) -> str:
+    """Straight-line unpack of one field: its bytes shifted into place, masked, sign-extended."""
+    terms = []
+    for byte, sh in _c_bytes(f, at):
+        b = f"(uint32_t){ptr}[{byte}]"  # the field's bits of this byte go -sh bits up
+        terms.append(b if sh == 0 else (f"({b} << {-sh}u)" if sh < 0 else f"({b} >> {sh}u)"))
+    raw = " | ".join(terms)
+    if f.bits < 32 and not (at % 8 == 0 and f.bits % 8 == 0):  # neighbours' bits share its bytes
+        raw = f"({raw}) & {_c_mask(f.bits)}"
+    return _c_assign(f, lhs, raw)
+
+
+def _c_word_slot(w, sl: Slots, member, ptr: str, pack: bool):
+    """A byte-aligned slot of at most 32 bits as one word: pack ORs every field into it and
+    stores its bytes, unpack loads its bytes once and shifts each field out of it."""
+    nbytes = sl.bits // 8
+    if pack:
+        terms = []
+        for f in sl.fields:
+            raw = f"(uint32_t){member(f)}" if f.signed or c_type(f) != "uint32_t" else member(f)
+            if f.bits < 32:
+                raw = f"({raw} & {_c_mask(f.bits)})"
+            sh = f.start - sl.start
+            terms.append(raw if sh == 0 else f"({raw} << {sh}u)")
+        w(f"        const uint32_t v = {' | '.join(terms)};")
+        w("        " + " ".join(f"{ptr}[{j}] = (uint8_t)({'v' if j == 0 else f'v >> {8 * j}u'});"
+                            for j in range(nbytes)))
+    else:
+        w("        const uint32_t v = " + " | ".join(
+            f"(uint32_t){ptr}[0]" if j == 0 else f"((uint32_t){ptr}[{j}] << {8 * j}u)"
+            for j in range(nbytes)) + ";")
+        for f in sl.fields:
+            sh = f.start - sl.start
+            raw = "v" if sh == 0 else f"(v >> {sh}u)"
+            if sh + f.bits < sl.bits:  # fields above it in the word
+                raw = f"{raw} & {_c_mask(f.bits)}"
+            w(f"        {_c_assign(f, member(f), raw)}")
+
+
 def _c_each_field(w, m: Message, emit, struct: str, buf: str):
     """One ``emit(field, member, byte pointer, bit offset)`` statement per field of ``m``, every
     bit offset a constant: when the slots are byte aligned (start and size multiples of 8) a loop
-    over the slots with a byte pointer per slot, else the slots unrolled (pack and unpack differ
-    only in ``emit`` and the struct pointer)."""
+    over the slots with a byte pointer per slot (a slot of <= 32 bits as one word), else the slots
+    unrolled (pack and unpack differ only in ``emit`` and the struct pointer)."""
     for f in m.fields:
         w(f"    {emit(f, f'{struct}->{camel_to_snake(f.name)}', buf, f.start)}")
     sl = m.slots
@@ -803,8 +835,11 @@ def _c_each_field(w, m: Message, emit, struct: str, buf: str):
         const = "const " if buf == "src" else ""
         w(f"    for (unsigned k = 0u; k < RM_WIRE_{upper_snake(m.name)}_SLOTS; k++) {{")
         w(f"        {const}uint8_t *p = {buf} + {sl.start // 8}u + {sl.bits // 8}u * k;")
-        for f in sl.fields:
-            w(f"        {emit(f, member(f, 'k'), 'p', f.start - sl.start)}")
+        if sl.bits <= 32:
+            _c_word_slot(w, sl, lambda f: member(f, "k"), "p", pack=emit is _c_put)
+        else:
+            for f in sl.fields:
+                w(f"        {emit(f, member(f, 'k'), 'p', f.start - sl.start)}")
         w("    }")
     else:
         for k in range(sl.count):
