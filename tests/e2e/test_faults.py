@@ -176,6 +176,58 @@ def test_duplicate_node_number(vcan, tmp_path, table, procs, client):
         RESULTS.append(("duplicate node", ok))
 
 
+def test_stray_sender_cannot_move_a_keyed_node(vcan, tmp_path, table, procs, client):
+    """A node with --key-file: only signed commands move it; a sender without the key, a changed
+    bit and a replayed frame are refused; reads and ABORT work for anyone."""
+    ok = False
+    try:
+        key_file = tmp_path / "node.key"
+        key_file.write_text(os.urandom(16).hex() + "\n")
+        procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH))
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table,
+                            extra=["--key-file", str(key_file)])
+        procs.append(node)
+        stray = NodeClient(client.bus, channel_name=vcan, proto=client.p, timeout=2.0, key=None)
+        for attempt in (lambda: stray.command(0, "START"),
+                        lambda: stray.set_param(0, "slew", 9000),
+                        lambda: stray.set_targets(0, [(0, 0.1)])):
+            with pytest.raises(Rejected) as e:
+                attempt()
+            assert e.value.result == Error.NOT_AUTHENTICATED
+        assert len(stray.query(0)) == CH  # reads need no key
+        wrong = NodeClient(client.bus, channel_name=vcan, proto=client.p, timeout=2.0, key=bytes(16))
+        with pytest.raises(Rejected) as e:
+            wrong.command(0, "START")
+        assert e.value.result == Error.BAD_MAC
+        signed = NodeClient(client.bus, channel_name=vcan, proto=client.p, timeout=2.0,
+                            key=bytes.fromhex(key_file.read_text().strip()))
+        targets(signed)
+        # a recorded SecuredCommand sent again: refused as a replay
+        sent = []
+        real_send = signed._send_secured
+        signed._send_secured = lambda *a: (sent.append(a), real_send(*a))[1]
+        signed.command(0, "SET_TARGET_ALL", channel_first=0, channel_count=1, value=100000)
+        signed._send_secured = real_send
+        node_id, name, header, slots = sent[0]
+        lay = signed.p.fast(name)
+        can_id = signed.p.frame_id(name, node_id)
+        header = {**header, "Mac": 0}
+        from remnant.can.client import mac
+        header["Mac"] = mac(signed.key, can_id, lay.pack(header, slots))
+        client.bus.send(can.Message(arbitration_id=can_id, data=lay.pack(header, slots), is_extended_id=False,
+                                    is_fd=True, bitrate_switch=True))
+        acks = [d.signals for d in client.frames(time.monotonic() + 1.0, {"CommandAck"}) if d.node == 0]
+        assert any(a["Seq"] == header["Seq"] and a["Result"] == Error.REPLAYED for a in acks), acks
+        targets(signed)
+        ack = signed.command(0, "START")
+        assert ack.detail == CH
+        assert all_converged(converge(signed))
+        assert node.alive()
+        ok = True
+    finally:
+        RESULTS.append(("stray sender vs key", ok))
+
+
 def test_forged_measurements_never_act(vcan, tmp_path, table, procs, client):
     ok = False
     try:

@@ -125,7 +125,7 @@ def test_every_enum_is_a_value_table(db, schema):
                 assert got == want, g.name
                 assert want == {int(x): x.name for x in getattr(wire, g.field.enum)}
                 checked += 1
-    assert checked == 7 + 7 * 3  # NodeCommand, CommandAck, NodeError, Heartbeat; 7 status slots
+    assert checked == 7 + 7 * 3 + 3  # NodeCommand, CommandAck, NodeError, Heartbeat; 7 status slots; SecuredCommand
     param = db.get_message_by_name("NodeCommand").get_signal_by_name("ParamId").choices
     assert {int(k): str(v) for k, v in param.items()} == {
         p.id: p.name.upper() for p in wire.PARAMS.values()}

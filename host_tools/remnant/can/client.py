@@ -5,6 +5,14 @@ shape) and the demo.
 Every NodeCommand or SetTargets frame is answered by exactly one CommandAck with the same Seq and
 Opcode (64 for SetTargets); no answer within the timeout raises :class:`NoAnswer` ("no answer
 from node 0 on vcan0 within 0.5 s"), a negative Result raises :class:`Rejected`.
+
+Authenticated commands (docs/security.md): with a key (``key=`` or the file named by
+``$REMNANT_KEY_FILE``: 32 hex digits, the node's ``--key-file``), every command that moves the
+mirror goes as SecuredCommand / SecuredTargets: a freshness counter (milliseconds of the host's
+clock, strictly increasing; a node that answers REPLAYED tells its last value, and the command is
+sent once more above it) and Mac = the first 4 bytes of AES-128-CMAC over the identifier (2
+bytes little endian) and the frame packed with Mac = 0 (``cryptography``'s CMAC). QUERY,
+GET_PARAM, STOP and ABORT are never signed (a node accepts them from anyone).
 """
 from __future__ import annotations
 
@@ -17,7 +25,42 @@ from remnant import params
 from remnant.can.bus import TxStats, kernel_filters, send_message
 from remnant.can.codec import Protocol, protocol
 from remnant.cli import CliError, CliFailure
-from remnant.wire import AFRAC_SCALE, FIELDS, REMNANT_SCALE, VOLT_SCALE, Opcode
+from remnant.wire import AFRAC_SCALE, FIELDS, REMNANT_SCALE, VOLT_SCALE, Error, Opcode
+
+KEY_ENV = "REMNANT_KEY_FILE"
+UNSIGNED_OPS = {Opcode.QUERY, Opcode.GET_PARAM, Opcode.STOP, Opcode.ABORT}
+
+
+def load_key(path) -> bytes:
+    """The 16-byte command key of a key file (32 hex digits, whitespace around allowed)."""
+    try:
+        text = open(path, encoding="ascii", errors="replace").read().strip()
+    except OSError as e:
+        raise CliFailure(f"cannot read key file {path}: {e.strerror}") from None
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != 16:
+        raise CliFailure(f"key file {path}: expected 32 hex digits (16 bytes, e.g. `openssl rand -hex 16`)")
+    return key
+
+
+def default_key() -> bytes | None:
+    """The key named by $REMNANT_KEY_FILE, or None (no authentication)."""
+    path = os.environ.get(KEY_ENV)
+    return load_key(path) if path else None
+
+
+def mac(key: bytes, can_id: int, frame: bytes) -> int:
+    """Mac field of a secured frame (``frame`` packed with Mac = 0)."""
+    from cryptography.hazmat.primitives.ciphers import algorithms
+    from cryptography.hazmat.primitives.cmac import CMAC
+
+    c = CMAC(algorithms.AES(key))
+    c.update(can_id.to_bytes(2, "little") + frame)
+    return int.from_bytes(c.finalize()[:4], "little")
+
 
 TARGET_MIN, TARGET_MAX = (v * REMNANT_SCALE for v in (FIELDS["SetTargets"]["Target"].min_raw,
                                                        FIELDS["SetTargets"]["Target"].max_raw))
@@ -51,8 +94,10 @@ class NodeClient:
     """Talks to nodes on one bus (python-can bus object: socketcan, or virtual in unit tests)."""
 
     def __init__(self, bus, *, channel_name: str = "vcan0", proto: Protocol | None = None,
-                 timeout: float = 0.5) -> None:
+                 timeout: float = 0.5, key: bytes | None | str = "env") -> None:
         self.bus = bus
+        self.key = default_key() if key == "env" else key  # "env": $REMNANT_KEY_FILE
+        self._fresh = 0
         self.name = channel_name
         self.p = proto or protocol()
         self.timeout = timeout
@@ -117,13 +162,44 @@ class NodeClient:
                 what: str | None = None) -> Ack:
         """One NodeCommand (``opcode``: an :class:`~remnant.wire.Opcode` or its name), acked."""
         op = Opcode[opcode] if isinstance(opcode, str) else Opcode(opcode)
-        seq = self._next_seq()
-        self.send("NodeCommand", node, {
-            "Opcode": int(op), "Seq": seq, "ChannelFirst": channel_first,
-            "ChannelCount": channel_count, "Law": int(law), "ParamId": int(param_id),
-            "Value": int(value)}, scaling=False)
-        return self._wait_ack(node, seq, int(op), self.timeout if timeout is None else timeout,
-                              what or op.name, collect)
+        fields = {"Opcode": int(op), "ChannelFirst": channel_first, "ChannelCount": channel_count,
+                  "Law": int(law), "ParamId": int(param_id), "Value": int(value)}
+        timeout = self.timeout if timeout is None else timeout
+        if self.key is None or op in UNSIGNED_OPS:
+            seq = self._next_seq()
+            self.send("NodeCommand", node, {**fields, "Seq": seq}, scaling=False)
+            return self._wait_ack(node, seq, int(op), timeout, what or op.name, collect)
+        return self._secured(node, "SecuredCommand", fields, (), int(op), timeout, what or op.name, collect)
+
+    # ------------------------------------------------------------ authenticated frames
+    def _freshness(self) -> int:
+        self._fresh = max(self._fresh + 1, int(time.time() * 1000) & 0xFFFFFFFF)
+        return self._fresh
+
+    def _send_secured(self, node: int, name: str, header: dict, slots) -> None:
+        import can
+
+        lay = self.p.fast(name)
+        can_id = self.p.frame_id(name, node)
+        header = {**header, "Mac": 0}
+        header["Mac"] = mac(self.key, can_id, lay.pack(header, slots))
+        send_message(self.bus, can.Message(arbitration_id=can_id, is_extended_id=False, is_fd=True,
+                                           bitrate_switch=True, data=lay.pack(header, slots)), self.tx)
+
+    def _secured(self, node: int, name: str, fields: dict, slots, opcode: int, timeout: float,
+                 what: str, collect: list | None = None) -> Ack:
+        """A secured frame, acked; on REPLAYED (another host or a restart moved the node's
+        counter) once more above the counter the node reports."""
+        for attempt in (0, 1):
+            seq = self._next_seq()
+            self._send_secured(node, name, {**fields, "Seq": seq, "Freshness": self._freshness()}, slots)
+            try:
+                return self._wait_ack(node, seq, opcode, timeout, what, collect)
+            except Rejected as e:
+                if attempt == 1 or e.result != Error.REPLAYED:
+                    raise
+                self._fresh = e.detail & 0xFFFFFFFF
+        raise AssertionError("unreachable")
 
     def set_param(self, node: int, name: str, value: float, *, channel_first: int = 0,
                   channel_count: int = 0, timeout: float | None = None) -> Ack:
@@ -172,12 +248,18 @@ class NodeClient:
         for ch, t in items:
             if not TARGET_MIN <= t <= TARGET_MAX:
                 raise CliError(f"target {t} of channel {ch} outside [-2, 2)")
-        lay = self.p.fast("SetTargets")
+        name = "SetTargets" if self.key is None else "SecuredTargets"
+        lay = self.p.fast(name)
         acks = []
         for i in range(0, len(items), lay.n_slots):
             chunk = items[i:i + lay.n_slots]
-            seq = self._next_seq()
             slots = [(ch, int(round(t / REMNANT_SCALE))) for ch, t in chunk]
+            what = f"{name} ({len(chunk)} channels from {chunk[0][0]})"
+            if self.key is not None:
+                acks.append(self._secured(node, name, {"Count": len(chunk)}, slots, int(Opcode.SET_TARGETS),
+                                          self.timeout if timeout is None else timeout, what))
+                continue
+            seq = self._next_seq()
             data = lay.pack({"Seq": seq, "Count": len(chunk)}, slots)
             import can
 
