@@ -160,9 +160,9 @@ def test_set_all_and_law(node):
     r, chan = node
     assert cli(chan, "set", "--all", "--target", "0.1", "--law", "secant") == 0
     ops = [c["Opcode"] for c in r.commands]
-    assert ops == [7, 5]
+    assert ops == [Opcode.SET_TARGET_ALL, Opcode.GET_PARAM, Opcode.SELECT_LAW]  # + hold_needs_start
     assert r.commands[0]["Value"] == round(0.1 / Q20)
-    assert r.commands[1]["Law"] == 2
+    assert r.commands[2]["Law"] == 2
 
 
 @pytest.mark.parametrize("cmd,op", [("start", 1), ("stop", 2), ("abort", 3)])
@@ -531,3 +531,21 @@ def test_shape_save_of_one_node_uses_its_grid(node, tmp_path):
     assert cli(chan, "shape", "save", str(tmp_path / "s.csv")) == 0
     rows = shapes.load_shape(tmp_path / "s.csv")
     assert len(rows) == 256 and (rows[17]["x"], rows[17]["y"]) == (1.0, -1.0)
+
+
+def test_status_watch_json_streams_every_refresh(node, capsys):
+    import json
+
+    r, chan = node
+    assert cli(chan, "status", "--channels", "0-2", "--watch", "--json", "--interval", "0.05",
+               "--refreshes", "2") == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [row["channel"] for row in rows] == [0, 1, 2, 0, 1, 2] and all("t" in row for row in rows)
+
+
+@pytest.mark.parametrize("raw, text", [(1, "keep their shape until START"), (0, "move to a new target at once")])
+def test_a_target_says_what_it_does_to_hold_channels(node, capsys, raw, text):
+    r, chan = node
+    r.params[(PARAMS["hold_needs_start"].id, None)] = raw
+    assert cli(chan, "set", "--channel", "3", "--target", "0.1") == 0
+    assert text in capsys.readouterr().out

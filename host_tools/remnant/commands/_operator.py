@@ -247,3 +247,18 @@ def start_channels(c, node: int, first: int = 0, count: int = 0, say=print) -> i
         raise CliFailure(f"node {node}: START started nothing: {'; '.join(parts[1:]) or 'no channel'}")
     say(f"node {node}: START accepted ({ack.detail} channels): {'; '.join(parts)}")
     return len(startable)
+
+
+def hold_target_note(c, node: int) -> str:
+    """What a target just written does to the node's HOLD channels (node parameter
+    ``hold_needs_start``; a node without it moves them at once)."""
+    from remnant.can.client import Rejected
+
+    try:
+        wait = c.get_param_raw(node, "hold_needs_start") if "hold_needs_start" in wire.PARAMS else None
+    except Rejected:
+        wait = None
+    if wait:
+        return f"node {node}: HOLD channels keep their shape until START (hold_needs_start 1)"
+    return (f"node {node}: note: HOLD channels move to a new target at once, without START "
+            f"({'hold_needs_start 0' if wait == 0 else 'this node has no hold_needs_start'})")

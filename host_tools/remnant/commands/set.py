@@ -9,7 +9,7 @@
 """
 from remnant import params
 from remnant.cli import CliError
-from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect
+from remnant.commands._operator import LAWS, add_bus_args, add_channel_args, channel_range, connect, hold_target_note
 from remnant.commands._types import target
 from remnant.wire import REMNANT_SCALE
 
@@ -53,6 +53,7 @@ def run(args):
             else:
                 c.set_targets(args.node, [(ch, args.target) for ch in range(first, first + count)])
                 print(f"node {args.node}: target {args.target:g} for {count} channel(s) from {first}")
+            print(hold_target_note(c, args.node))
         if args.law is not None:
             ack = c.command(args.node, "SELECT_LAW", channel_first=first, channel_count=count,
                             law=LAWS[args.law])

@@ -18,7 +18,7 @@ Zernike pupil is the disk inscribed in the layout and each node gets its part. R
 """
 from remnant.argtypes import finite, input_file, output_file
 from remnant.cli import CliError, CliFailure
-from remnant.commands._operator import add_bus_args, channel_view, connect, start_channels
+from remnant.commands._operator import add_bus_args, channel_view, connect, hold_target_note, start_channels
 from remnant.commands._types import channels_count, node_list, target, zernike_mode
 
 NAME = "shape"
@@ -126,6 +126,8 @@ def send(c, per_node: dict, start: bool, grid: str = "") -> None:
         c.set_targets(node, items)
         vals = [t for _, t in items]
         print(f"node {node}: {len(items)} targets{grid}, min {min(vals):+.4f} max {max(vals):+.4f}")
+        if not start:
+            print(hold_target_note(c, node))
     if start:
         for node in sorted(per_node):
             start_channels(c, node)

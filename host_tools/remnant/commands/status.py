@@ -33,7 +33,8 @@ def add_arguments(p):
     add_channel_args(p)
     p.add_argument("--json", action="store_true",
                    help="print JSON lines (one per channel, enums by name) instead of a table")
-    p.add_argument("--watch", action="store_true", help="refresh the table until Ctrl-C")
+    p.add_argument("--watch", action="store_true",
+                   help="refresh the table until Ctrl-C (with --json: JSON lines per refresh, with time t)")
     p.add_argument("--interval", type=float_in(0.05, 3600), default=1.0,
                    help="seconds between refreshes with --watch, 0.05..3600 (default 1)")
     p.add_argument("--refreshes", type=count, default=0, help="with --watch: stop after this many "
@@ -45,7 +46,9 @@ def run(args):
 
     first, n = channel_range(args)
     with connect(args) as c:
-        if args.watch and not args.json:
+        if args.watch and args.json:
+            return watch_json(args, c, first, n)
+        if args.watch:
             return watch(args, c, first, n)
         rows, notes = channel_view(c, args.node, first, n)
         a_max = c.a_max(args.node)
@@ -87,6 +90,26 @@ def watch(args, c, first: int, n: int) -> int:
                 time.sleep(max(0.0, args.interval - (time.monotonic() - t0)))
     except KeyboardInterrupt:
         return 0
+
+
+def watch_json(args, c, first: int, n: int) -> int:
+    """``--watch --json``: every refresh's rows as JSON lines, each with its UTC time ``t``."""
+    import json
+    import time
+
+    shown = 0
+    try:
+        while not args.refreshes or shown < args.refreshes:
+            t0 = time.monotonic()
+            rows, _ = channel_view(c, args.node, first, n)
+            stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+            for r in rows:
+                print(json.dumps({"t": stamp, **r}), flush=True)
+            shown += 1
+            time.sleep(max(0.0, args.interval - (time.monotonic() - t0)))
+    except KeyboardInterrupt:
+        pass
+    return 0
 
 
 def cell(row: dict, key: str, fmt: str) -> str:
