@@ -3,8 +3,8 @@ channels and the plant on vcan (run inside tests/e2e/vm/run):
 
     tests/e2e/vm/run .venv/bin/python bench/host/bench_mirror.py [--iterations 10] [--unpaced]
 
-Every node gets 256 amplifiers (all channels driven at once), slew 65535 V/ms (ramps of a few
-us: the bus, not the amplifiers, sets the pace), tolerance 1 LSB and an iteration cap of N, so
+Every node gets 256 amplifiers (all channels driven at once), slew 10000 V/ms, the node's hard limit
+(ramps of tens of us: the bus, not the amplifiers, sets the pace), tolerance 1 LSB and an iteration cap of N, so
 every channel runs exactly N iterations (reset, pulse, measure each; a parking pulse is not
 counted). Time per iteration = (time from START until no channel is active) / N, to the kernel
 receive timestamp of the first Heartbeat with Active = 0 (heartbeats come every 100 ms: up to
@@ -38,7 +38,8 @@ from remnant.wire import BASE_MASK, PARAMS, REMNANT_SCALE, Message  # noqa: E402
 from collections import Counter  # noqa: E402
 
 NODES = (0, 1, 2, 3)
-SLEW = int(__import__("os").environ.get("BENCH_SLEW", "65535"))
+# the node's hard limit (firmware/core/include/remnant/limits.h RM_SLEW_LIMIT): ramps of tens of us
+SLEW = int(__import__("os").environ.get("BENCH_SLEW", "10000"))
 BITRATES = {"bitrate": 1e6, "data_bitrate": 5e6}
 FRAME_64_S = frame_seconds(64, fd=True, brs=True, **BITRATES)
 # the floor of one full-mirror iteration: 4 segments (15 a frame) and 1 measurement (15 a frame)
