@@ -21,6 +21,7 @@ HEADER = ("node", "channel", "true_remnant")
 def write_truth_csv(path: str, nodes: list[int], truth: np.ndarray) -> None:
     """``truth`` is (len(nodes), channels per node) of true remnants (FS)."""
     d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)  # the option accepts a file in a directory still to create
     fd, tmp = tempfile.mkstemp(prefix=".truth-", suffix=".csv", dir=d)
     try:
         with os.fdopen(fd, "w", newline="") as f:

@@ -317,10 +317,13 @@ def test_truth_csv_round_trip_and_atomic(tmp_path):
 
     path = tmp_path / "truth.csv"
     truth = np.array([[0.1, -0.25, 1e-9], [0.5, 0.0, -1.0]])
+    write_truth_csv(str(tmp_path / "new" / "dir" / "t.csv"), [0], truth[:1])  # directories created
+    assert read_truth_csv(str(tmp_path / "new" / "dir" / "t.csv"))[(0, 1)] == -0.25
+    (tmp_path / "new" / "dir" / "t.csv").unlink()
     write_truth_csv(str(path), [2, 5], truth)
     back = read_truth_csv(str(path))
     assert back[(5, 2)] == -1.0 and back[(2, 1)] == -0.25 and len(back) == 6
-    assert [p.name for p in tmp_path.iterdir()] == ["truth.csv"]  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new", "truth.csv"]  # no temporary left
     path.write_text("a,b\n1,2\n")
     with pytest.raises(ValueError, match="not a plant truth file"):
         read_truth_csv(str(path))
