@@ -107,7 +107,8 @@ def channel_command(opcode: str):
 # ------------------------------------------------------------------ what the node says
 #: the read-only channel parameters the view reads by GET_PARAM (when the wire has them)
 VIEW_PARAMS = ("target", "v_now", "fault_cause")
-GET_WINDOW = 8  # GET_PARAM requests in flight at once (the node acks each; its queue holds 32)
+GET_WINDOW = int(os.environ.get("REMNANT_GET_WINDOW", "24"))  # GET_PARAM requests in flight
+# at once: the node acks each and its ack queue holds 32
 
 
 def enum_name(enum, value) -> str:
@@ -165,9 +166,9 @@ def channel_view(c, node: int, first: int = 0, count: int = 0, *, extras=VIEW_PA
 
     A row: node, channel, state / stop_reason / law (names), iteration, a_last_v (the last pulse
     amplitude, V), error (e = y - target, FS), and, where the node has the parameter: target (FS),
-    achieved (target + e, FS), v_now (the voltage applied now, V), fault_cause (an Error name;
-    ``OK`` when the channel is not faulted). A parameter the node lacks is None in every row,
-    with one note."""
+    achieved (target + e, FS; None before the first measurement), v_now (the voltage applied
+    now, V), fault_cause (an Error name; ``OK`` when the channel is not faulted). A parameter
+    the node lacks is None in every row, with one note."""
     rows = []
     for r in c.query(node, first, count, timeout=max(c.timeout, 0.5)):
         rows.append({"node": node, "channel": r["channel"],
@@ -177,22 +178,25 @@ def channel_view(c, node: int, first: int = 0, count: int = 0, *, extras=VIEW_PA
                      "a_last_v": r["amplitude"], "a_last_frac": r["amplitude_frac"], "error": r["error"],
                      "target": None, "achieved": None, "v_now": None, "fault_cause": None})
     notes = []
-    chans = [r["channel"] for r in rows]
     for name in extras:
-        raw = read_channel_param(c, node, name, chans)
+        # fault_cause is 0 (OK) outside FAULT: only the faulted channels are asked
+        chans = [r["channel"] for r in rows if name != "fault_cause" or r["state"] == "FAULT"]
+        raw = read_channel_param(c, node, name, chans) if chans else {}
         if raw is None:
             notes.append(f"node {node} has no channel parameter {name!r} (firmware before it): "
                          f"{name} not shown")
             continue
         p = wire.PARAMS[name]
         for r in rows:
-            v = raw[r["channel"]]
+            v = raw.get(r["channel"], 0)
             if name == "fault_cause":
                 r[name] = enum_name(Error, v)
             else:
                 r[name] = p.to_physical(v)
     for r in rows:
-        if r["target"] is not None:
+        # e is exactly 0 before the first measurement: nothing achieved to show yet (a HOLD
+        # channel with e = 0 did measure its target)
+        if r["target"] is not None and (r["error"] != 0.0 or r["state"] == "HOLD"):
             r["achieved"] = r["target"] + r["error"]
     return rows, notes
 
