@@ -83,8 +83,7 @@ def converge(c: NodeClient, timeout: float = 60.0, node: int = 0) -> list[dict]:
     return c.query(node)
 
 
-def all_converged(rows) -> bool:
-    tol = PARAMS["tol"].default
+def all_converged(rows, tol: float = PARAMS["tol"].default) -> bool:
     return len(rows) == CH and all(r["stop_reason"] == StopReason.CONVERGED and abs(r["error"]) <= tol
                                    for r in rows)
 
@@ -226,6 +225,52 @@ def test_stray_sender_cannot_move_a_keyed_node(vcan, tmp_path, table, procs, cli
         ok = True
     finally:
         RESULTS.append(("stray sender vs key", ok))
+
+
+def test_node_killed_and_restarted_with_state(vcan, tmp_path, table, procs, client):
+    """SIGKILL of a converged node; restarted with the same --state it restores targets and
+    parameters, verifies every channel with a measurement only (no drive voltage but 0 V) and
+    holds them all, the remnant having outlived the node."""
+    ok = False
+    try:
+        state = tmp_path / "node.state"
+        procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH))
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table,
+                            extra=["--state", str(state)])
+        procs.append(node)
+        client.set_param(0, "tol", 1.5e-3)
+        targets(client)
+        client.command(0, "START")
+        before = converge(client)
+        assert all_converged(before, 1.5e-3)
+        time.sleep(0.5)  # the state file is written within 0.2 s of a change
+        node.kill()
+        text = state.read_text()
+        assert text.startswith(f"remnant-state 1 channels {CH}\n") and text.count("engaged 1") == CH
+        drive_bus = open_bus(vcan, can_filters=[{"can_id": 0x100, "can_mask": 0x7FF}])
+        try:
+            node2 = h.start_node(vcan, tmp_path / "node2.log", node=0, channels=CH, table=table,
+                                 extra=["--state", str(state)])
+            procs.append(node2)
+            time.sleep(1.5)
+            volts = []
+            while (m := drive_bus.recv(timeout=0.05)) is not None:
+                lay = client.p.fast("DriveSegments")
+                hdr, slots = lay.unpack(bytes(m.data))
+                volts += [sl[2] for sl in slots[:hdr["Count"]]]
+        finally:
+            drive_bus.shutdown()
+        assert volts and all(v == 0 for v in volts), volts[:20]  # readings only, no pulse
+        after = client.query(0)
+        assert all(r["state"] == ChannelState.HOLD and r["stop_reason"] == StopReason.CONVERGED
+                   for r in after), after
+        assert abs(client.get_param(0, "tol", 3) - 1.5e-3) < 1e-6
+        want = {i: t for i, t in enumerate(np.random.default_rng(1).uniform(-0.2, 0.2, CH))}
+        assert all(abs(client.get_param(0, "target", i) - want[i]) < 1e-5 for i in (0, CH - 1))
+        assert node2.alive()
+        ok = True
+    finally:
+        RESULTS.append(("node kill + --state restart", ok))
 
 
 def test_forged_measurements_never_act(vcan, tmp_path, table, procs, client):

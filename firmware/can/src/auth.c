@@ -47,3 +47,12 @@ int rm_can_auth_check(rm_can_glue_t *g, uint32_t id, const uint8_t *frame, uint8
     g->freshness = freshness;
     return 0;
 }
+
+uint32_t rm_can_freshness(const rm_can_glue_t *g) { return g != NULL ? g->freshness : 0U; }
+
+void rm_can_restore_freshness(rm_can_glue_t *g, uint32_t freshness)
+{
+    if (g != NULL && freshness > g->freshness) {
+        g->freshness = freshness; /* only forward: a restored counter never reopens replays */
+    }
+}

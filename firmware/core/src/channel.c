@@ -25,7 +25,7 @@ int rm_ch_begin(rm_core_t *c, uint16_t i)
         return rc;
     }
     ch->seg = 0;
-    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY);
+    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY | RM_FL_RESTORED);
     ch->fault_cause = 0;
     rm_ch_set_state(c, i, RM_STATE_RESET, RM_STOP_NONE);
     return 0;
@@ -79,7 +79,7 @@ int rm_core_set_targets(rm_core_t *core, const rm_target_t *targets, size_t coun
 void rm_ch_fault(rm_core_t *c, uint16_t i, int cause)
 {
     rm_channel_t *ch = &c->ch[i];
-    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY);
+    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY | RM_FL_RESTORED);
     if (ch->v_now != 0) {
         ch->flags |= RM_FL_RAMP0;
     }
@@ -116,7 +116,23 @@ void rm_ch_timeout(rm_core_t *c, uint16_t i, uint32_t now)
 static void verify_reading(rm_core_t *core, uint16_t channel, int32_t y)
 {
     rm_channel_t *ch = &core->ch[channel];
-    ch->flags &= (uint8_t)~RM_FL_VERIFY;
+    const int restored = (ch->flags & RM_FL_RESTORED) != 0U;
+    ch->flags &= (uint8_t)~(RM_FL_VERIFY | RM_FL_RESTORED);
+    if (restored && ch->state == RM_STATE_IDLE) {
+        /* the remnant outlives a restart: hold what is within tol, start the others afresh */
+        ch->y_meas = y;
+        ch->ls.e = rm_sub_sat(y, ch->target);
+        int32_t a = 0;
+        if (rm_abs32_sat(ch->ls.e) <= ch->lp.tol &&
+            rm_law_begin(&ch->ls, (rm_law_id_t)ch->law, &ch->lp, &ch->model, ch->target, &a) == 0) {
+            ch->ls.e = rm_sub_sat(y, ch->target); /* the law's state primed, holding this error */
+            rm_ch_set_state(core, channel, RM_STATE_HOLD, RM_STOP_CONVERGED);
+        } else {
+            begin_or_fault(core, channel);
+        }
+        rm_status_mark(core, channel);
+        return;
+    }
     if (ch->state == RM_STATE_HOLD) {
         rm_ch_hold_reading(core, channel, y); /* src/hold.c */
         return;

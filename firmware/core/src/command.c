@@ -44,6 +44,22 @@ int rm_core_verify(rm_core_t *core, uint16_t first, uint16_t count)
     return n;
 }
 
+int rm_core_restore(rm_core_t *core, uint16_t channel)
+{
+    if (core == NULL) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    if (channel >= core->cfg.channels) {
+        return -RM_ERR_BAD_CHANNEL;
+    }
+    rm_channel_t *ch = &core->ch[channel];
+    if (ch->state != RM_STATE_IDLE || rm_core_verify(core, channel, 1) != 1) {
+        return -RM_ERR_STATE;
+    }
+    ch->flags |= RM_FL_RESTORED;
+    return 0;
+}
+
 /* START: every channel of the range IDLE or HOLD begins; refused (nothing starts) when one is in
  * FAULT, so an operator never reads "accepted" for channels that did not start. */
 static int start(rm_core_t *core, uint16_t first, uint16_t end, uint16_t *affected)

@@ -96,6 +96,15 @@ int rm_core_set_channel_model(rm_core_t *core, uint16_t channel, const rm_table_
     return 0;
 }
 
+int rm_core_engaged(const rm_core_t *core, uint16_t channel)
+{
+    if (core == NULL || channel >= core->cfg.channels) {
+        return 0;
+    }
+    const rm_channel_t *ch = &core->ch[channel];
+    return rm_is_active(ch->state) || ch->state == RM_STATE_HOLD || (ch->flags & RM_FL_RESTORED) != 0U;
+}
+
 uint16_t rm_core_command_affected(const rm_core_t *core) { return core != NULL ? core->cmd_affected : 0U; }
 
 const rm_fault_log_t *rm_core_faults(const rm_core_t *core) { return core != NULL ? &core->faults : NULL; }

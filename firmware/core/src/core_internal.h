@@ -18,6 +18,7 @@
 #define RM_FL_RAMP0 0x04U    /* a ramp to 0 V must be emitted now (abort / fault) */
 #define RM_FL_RESTART 0x08U  /* target changed while active: restart the law at UPDATE */
 #define RM_FL_VERIFY 0x10U   /* a measure-only reading was asked (rm_core_verify), not answered yet */
+#define RM_FL_RESTORED 0x20U /* engaged before a restart (rm_core_restore): its verify decides */
 
 #define RM_SEG_DONE 4U /* all four segments of an iteration emitted (reset, 0, A, 0) */
 

@@ -7,6 +7,7 @@ add_executable(remnant-node
   loop.c
   tablefile.c
   keyfile.c
+  state.c
   node.c)
 target_link_libraries(remnant-node PRIVATE remnant_can remnant_core)
 target_compile_options(remnant-node PRIVATE -Wall -Wextra -Wconversion -Wshadow -Wpedantic -Werror)

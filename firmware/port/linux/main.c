@@ -11,6 +11,7 @@
 #include "node.h"
 #include "options.h"
 #include "socketcan.h"
+#include "state.h"
 #include "tablefile.h"
 
 static rm_node_t g_node; /* large (per-channel state): static, not on the stack */
@@ -81,6 +82,16 @@ int main(int argc, char **argv)
         rm_can_set_key(&g_node.glue, key);
         memset(key, 0, sizeof key);
     }
+    int restored = 0;
+    if (opts.state != NULL) {
+        if (rm_state_load(opts.state, &g_node, &restored, msg, sizeof msg) != 0) {
+            fprintf(stderr, "remnant-node: %s\n", msg);
+            free(blob);
+            return 1;
+        }
+        g_node.state_path = opts.state;
+        g_node.state_next_us = rm_loop_now_us();
+    }
     n_ids = rm_can_rx_ids(&g_node.glue, ids, sizeof ids / sizeof ids[0]);
     fd = rm_socketcan_open(opts.bus, ids, n_ids, msg, sizeof msg);
     if (fd < 0) {
@@ -95,6 +106,10 @@ int main(int argc, char **argv)
            (int)(table.a_max / RM_VOLT_ONE),
            (int)(((table.a_max % RM_VOLT_ONE) * 1000) / RM_VOLT_ONE),
            opts.key_file != NULL ? "authenticated" : "not authenticated (no --key-file)");
+    if (opts.state != NULL) {
+        printf("remnant-node: state %s: %s\n", opts.state,
+               restored ? "restored, engaged channels verified by a measurement" : "none yet, starting fresh");
+    }
 
     app = rm_node_app(&g_node);
     r = rm_loop_run(fd, opts.tick_us, &app, &stats, msg, sizeof msg);

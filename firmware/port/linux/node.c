@@ -1,14 +1,26 @@
 /* remnant-node: the core + CAN glue bound to the event loop. */
 #include "node.h"
 
+#include <stdio.h>
+
+#include "state.h"
+
 static void on_tick(void *ctx, uint32_t now_us)
 {
-    /* Nothing to do here: the loop flushes the transmit side after every wake-up (this tick
-     * included), and rm_can_poll_tx() ticks the core (rm_core_tick) for as many segments as its
-     * buffer has room for, so the core advances at least once per tick and never faster than
-     * the bus drains. */
-    (void)ctx;
-    (void)now_us;
+    /* The control work is not here: the loop flushes the transmit side after every wake-up
+     * (this tick included), and rm_can_poll_tx() ticks the core (rm_core_tick) for as many
+     * segments as its buffer has room for. Here: the state file, when it changed. */
+    rm_node_t *n = (rm_node_t *)ctx;
+    char msg[512];
+    if (n->state_path == NULL || (int32_t)(now_us - n->state_next_us) < 0) {
+        return;
+    }
+    n->state_next_us = now_us + RM_NODE_STATE_EVERY_US;
+    const int r = rm_state_save(n->state_path, n, msg, sizeof msg);
+    if (r < 0 && !n->state_failed) {
+        fprintf(stderr, "remnant-node: %s (the node runs on, unsaved)\n", msg);
+    }
+    n->state_failed = r < 0;
 }
 
 static void on_rx(void *ctx, uint32_t now_us, const rm_can_frame_t *f)

@@ -9,7 +9,12 @@
 typedef struct rm_node {
     rm_core_t core;
     rm_can_glue_t glue;
+    const char *state_path;  /* --state FILE, or NULL */
+    uint32_t state_next_us;  /* next check for a changed state */
+    int state_failed;        /* the last write failed (reported once) */
 } rm_node_t;
+
+#define RM_NODE_STATE_EVERY_US 200000U /* how often a changed state is written */
 
 /* The loop callbacks for node (ctx = node). */
 rm_loop_app_t rm_node_app(rm_node_t *node);

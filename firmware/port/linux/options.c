@@ -37,6 +37,11 @@ void rm_options_usage(FILE *f)
             "                        that move the mirror must then be SecuredCommand /\n"
             "                        SecuredTargets signed with it (remnant --key-file /\n"
             "                        REMNANT_KEY_FILE); default: no key, no authentication\n"
+            "  -s, --state FILE      keep targets, laws, parameters and the engaged channels in\n"
+            "                        FILE (written atomically when they change); a restarted\n"
+            "                        node restores them, verifies each engaged channel with a\n"
+            "                        measurement only (no pulse) and re-engages those outside\n"
+            "                        tol (default: nothing kept, a restart starts all IDLE)\n"
             "  -v, --verbose         print frame counters at exit\n"
             "  -V, --version         print the firmware and protocol versions and exit\n"
             "  -h, --help            show this help and exit\n"
@@ -72,6 +77,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
         {"amplifiers", required_argument, NULL, 'a'},
         {"table", required_argument, NULL, 'T'},
         {"key-file", required_argument, NULL, 'k'},
+        {"state", required_argument, NULL, 's'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
@@ -89,7 +95,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
     optind = 1;
     opterr = 0;
     for (;;) {
-        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:k:vhV", longopts, NULL);
+        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:k:s:vhV", longopts, NULL);
         if (c == -1) {
             break;
         }
@@ -137,6 +143,13 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
             break;
         case 'k':
             opts->key_file = optarg;
+            break;
+        case 's':
+            if (optarg[0] == '\0') {
+                fprintf(err, "remnant-node: bad --state '' (a file path)\n");
+                return RM_OPTS_ERROR;
+            }
+            opts->state = optarg;
             break;
         case 'v':
             opts->verbose = 1;

@@ -229,6 +229,31 @@ static void test_target_on_hold_waits_for_start(void **st)
     (void)now;
 }
 
+/* after a restart: verify each engaged channel with a reading only; hold those within tol,
+ * start the others */
+static void test_restore_verifies_then_holds_or_starts(void **st)
+{
+    (void)st;
+    init_core(3, 2);
+    cmd(RM_OP_SET_TARGET_ALL, 0, 0, 0, 0, ts_qy(0.1));
+    assert_int_equal(rm_core_restore(&core, 0), 0);
+    assert_int_equal(rm_core_restore(&core, 1), 0);
+    rm_segment_t s[8];
+    assert_int_equal(tick(0, s, 8), 2);
+    for (int k = 0; k < 2; k++) {
+        assert_int_equal(s[k].voltage, 0); /* no pulse */
+        assert_int_equal(s[k].measure, 1);
+    }
+    assert_int_equal(rm_core_on_measurement(&core, 10, 0, ts_qy(0.1 + 0.5e-3)), 0);
+    assert_int_equal(state(0), RM_STATE_HOLD);
+    assert_int_equal(core.ch[0].stop_reason, RM_STOP_CONVERGED);
+    assert_int_equal(rm_core_on_measurement(&core, 10, 1, ts_qy(0.3)), 0);
+    assert_int_equal(state(1), RM_STATE_RESET); /* outside tol: starts afresh */
+    assert_int_equal(state(2), RM_STATE_IDLE);  /* not engaged before: untouched */
+    assert_int_equal(rm_core_restore(&core, 1), -RM_ERR_STATE);
+    assert_int_equal(rm_core_restore(&core, 3), -RM_ERR_BAD_CHANNEL);
+}
+
 /* measurements stop (plant gone): no new pulse after stall_us, every active channel faults with
  * the cause after timeout_us, nothing faults while the others still answer */
 static void test_measurements_stop(void **st)
@@ -792,6 +817,7 @@ int main(void)
         cmocka_unit_test(test_status_policy), cmocka_unit_test(test_start_after_abort),
         cmocka_unit_test(test_node_on_plants),    cmocka_unit_test(test_indexes_match_recount),
         cmocka_unit_test(test_target_on_hold_waits_for_start), cmocka_unit_test(test_measurements_stop),
+        cmocka_unit_test(test_restore_verifies_then_holds_or_starts),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -281,6 +281,16 @@ uint16_t rm_core_command_affected(const rm_core_t *core);
  * Returns the number of channels verified, or -RM_ERR_BAD_CHANNEL / -RM_ERR_INVALID_ARGUMENT. */
 int rm_core_verify(rm_core_t *core, uint16_t first, uint16_t count);
 
+/* After a restart (the port restored target, law and parameters): `channel`, engaged before
+ * (HOLD or iterating), is verified with a measurement only (rm_core_verify, no pulse); its
+ * reading holds it (HOLD / CONVERGED) when |y - target| <= tol, else starts it (as START).
+ * Only for an IDLE channel at 0 V (-RM_ERR_STATE), -RM_ERR_BAD_CHANNEL. */
+int rm_core_restore(rm_core_t *core, uint16_t channel);
+
+/* 1 if the channel is engaged: iterating, holding, or restored and awaiting its verify (what a
+ * port persists so that a restart re-engages it), else 0 (also for a bad channel). */
+int rm_core_engaged(const rm_core_t *core, uint16_t channel);
+
 /* The fault log (counts and the latest cause). */
 const rm_fault_log_t *rm_core_faults(const rm_core_t *core);
 

@@ -194,6 +194,11 @@ int rm_can_rx_ready(const rm_can_glue_t *g);
  * frames recorded before). Without a key secured frames are refused (BAD_MAC). */
 void rm_can_set_key(rm_can_glue_t *g, const uint8_t *key);
 
+/* The last accepted Freshness (for a port to persist), and its restore after a restart (never
+ * moves it backwards): frames recorded before the restart stay replays. */
+uint32_t rm_can_freshness(const rm_can_glue_t *g);
+void rm_can_restore_freshness(rm_can_glue_t *g, uint32_t freshness);
+
 /* 1 while another node with this node's number was heard within RM_CAN_DUPLICATE_HOLD_US: every
  * channel was aborted on the first of its heartbeats (DUPLICATE_NODE NodeError, Detail = the
  * identifier), commands that move the mirror and SetTargets are refused with DUPLICATE_NODE,
