@@ -431,7 +431,7 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
 
 def run_title(cfg: DemoConfig, out: Path) -> str:
     return (f"law {cfg.law}, Zernike ({cfg.zernike}) amplitude {cfg.amplitude:g} FS offset "
-            f"{cfg.offset:g} FS, {cfg.channels} channels, run {out.name}")
+            f"{cfg.offset:g} FS\n{cfg.channels} channels, run {out.name}")
 
 
 def config_dict(cfg: DemoConfig) -> dict:
@@ -581,7 +581,7 @@ def write_pngs(out: Path, rows, history, targets, layout, title: str = "") -> li
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_ylabel("|error| measured by the node [FS]")
     ax.set_title(f"error per channel against iteration ({len(history)} channels)"
-                 + (f"\n{title}" if title else ""))
+                 + (f"\n{title}" if title else ""), fontsize=10)
     ax.legend(loc="upper right")
     p = out / "error_vs_iteration.png"
     fig.savefig(p, dpi=110)
