@@ -64,7 +64,7 @@ def test_bridge_log_agrees_with_query_and_replays(vcan, tmp_path):
             h.Proc("lcm-logger", [lcm_tool("lcm-logger"), "-f", f"--lcm-url={URL}", str(log)],
                    tmp_path / "logger.log") as logger, \
             h.Proc("monitor", h.remnant_cmd() + ["monitor", "--lcm-url", URL, "--record", str(record),
-                                                 "--json", str(snap), "--worst", str(CHANNELS), "--refresh", "2"],
+                                                 "--json", str(snap), "--refresh", "2"],
                    tmp_path / "monitor.log") as monitor, \
             h.Proc("telemetry", h.remnant_cmd() + ["telemetry", "--bus", vcan, "--lcm-url", URL],
                    tmp_path / "telemetry.log") as bridge:
@@ -167,7 +167,8 @@ def check_snapshot(s: dict, rows: list[dict]) -> None:
     assert [h["node"] for h in s["health"]] == [NODE] and s["health"][0]["a_max_v"] == A_MAX
     assert s["faults"] == []
     by_query = {r["channel"]: r for r in rows}
-    for w in s["worst"]:
+    assert sorted(w["channel"] for w in s["rows"]) == sorted(by_query)
+    for w in s["rows"]:
         assert w["node"] == NODE and w["iteration"] == by_query[w["channel"]]["iteration"], w
         assert w["error_fs"] == pytest.approx(by_query[w["channel"]]["error"], abs=REMNANT_SCALE), w
 
@@ -175,7 +176,7 @@ def check_snapshot(s: dict, rows: list[dict]) -> None:
 def test_logplayer_into_monitor_once(recorded, tmp_path):
     snap = tmp_path / "snap.json"
     with h.Proc("monitor", h.remnant_cmd() + ["monitor", "--once", "--wait", "15", "--lcm-url", MONITOR_URL,
-                                             "--json", str(snap), "--worst", str(CHANNELS)],
+                                             "--json", str(snap)],
                 tmp_path / "monitor.log") as mon:
         mon.wait_for_line("remnant monitor listening", 60)
         player = subprocess.run([lcm_tool("lcm-logplayer"), "-s", "4", f"--lcm-url={MONITOR_URL}",
@@ -189,8 +190,8 @@ def test_logplayer_into_monitor_once(recorded, tmp_path):
 
 def test_monitor_reads_the_log(recorded, tmp_path):
     snap = tmp_path / "snap.json"
-    r = subprocess.run(h.remnant_cmd() + ["monitor", "--log", str(recorded["log"]), "--json", str(snap),
-                                          "--worst", str(CHANNELS)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(h.remnant_cmd() + ["monitor", "--log", str(recorded["log"]), "--json", str(snap)],
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     check_snapshot(json.loads(snap.read_text()), recorded["rows"])
 

@@ -152,6 +152,7 @@ def test_once_snapshot_holds_the_expected_rows(run_log, tmp_path):
     ranked = sorted((k for k in last if not math.isnan(last[k].error)), key=lambda k: -abs(last[k].error))
     assert [(w["node"], w["channel"]) for w in s["worst"]] == ranked[:5]
     assert s["worst"][0]["error_fs"] == pytest.approx(last[ranked[0]].error)
+    assert [(x["node"], x["channel"]) for x in s["rows"]] == sorted(last)
     assert s["convergence"] and s["convergence"][0]["median_abs_error_fs"] > s["convergence"][-1]["median_abs_error_fs"]
     text = r.stdout
     assert "node 0" in text and "node 1" in text and "SENSOR_LOST" in text

@@ -43,8 +43,9 @@ def add_arguments(p):
                    help="stop the live dashboard after this many seconds [s] (default: until Ctrl-C)")
     add_grid_option(p)
     add_layout_option(p)
-    p.add_argument("--worst", type=int_in(1, 1000), default=10,
-                   help="rows of the worst-channels table and the fault list (default 10)")
+    p.add_argument("--worst", type=int_in(1, 16384), default=10,
+                   help="rows of the worst-channels table and the fault list, 1..16384 (16 nodes x 1024 "
+                        "channels; default 10)")
     p.add_argument("--json", type=output_file, metavar="FILE",
                    help="also write the final snapshot as JSON to FILE ('-' = stdout)")
     p.add_argument("--record", type=output_file, metavar="FILE",

@@ -1,5 +1,5 @@
 """The dashboard's content as JSON (``remnant monitor --json FILE``): what ``--once`` shows,
-readable back by a program."""
+plus every channel's row, readable back by a program."""
 from __future__ import annotations
 
 import json
@@ -31,6 +31,7 @@ def snapshot(m: Mirror, *, source: str, worst: int = 10) -> dict:
         "stopped": m.stop_counts(),
         "health": [m.health[n].row() for n in sorted(m.health)],
         "worst": [c.row() for c in m.worst(worst)],
+        "rows": [m.channels[k].row() for k in sorted(m.channels)],  # every channel, by (node, channel)
         "faults": [c.row() for c in m.faults()],
         "events": [e.__dict__ for e in m.events],
         "convergence": [{"utime_us": u, "median_abs_error_fs": med, "max_abs_error_fs": mx, "held": h}

@@ -54,7 +54,7 @@ def error_plot(path: Path, m: Mirror, title: str, worst: int = 5) -> None:
             ax.plot(k, Ec[:, j], lw=0.9, ls="--", label=f"node {n} ch {c}: final {E[-1, j]:.1e}")
         ax.set_yscale("log")
         ax.xaxis.get_major_locator().set_params(integer=True)
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="best")
     else:
         ax.text(0.5, 0.5, "no iteration in the log", ha="center", transform=ax.transAxes)
     ax.set_xlabel("iteration k")
