@@ -18,7 +18,7 @@ import json
 import os
 
 from remnant.argtypes import duration, float_in, input_file, int_in, interface_name, lcm_url, output_file
-from remnant.cli import CliError
+from remnant.cli import CliError, CliFailure
 from remnant.commands._types import CHANNELS_MAX, LEVELS_MAX, a_max_volts, channels_count, int_list, levels, node_list
 from remnant.plant_limits import DEFAULT_MAX_SLEW
 from remnant.wire import A_MAX_LIMIT_V, MAX_NODES
@@ -115,6 +115,9 @@ def run(args):
         raise CliError(f"the sim extension is missing ({exc}); run scripts/setup") from None
     except (ValueError, TypeError) as exc:
         raise CliError(f"bad plant configuration: {exc}") from None
+    if args.coupling and not hasattr(plant, "schedule"):
+        raise CliFailure("the sim extension predates the time-true coupling (no BatchPlant.schedule); "
+                         "run scripts/setup to rebuild it")
     proto = protocol()
     lost = set(args.sensor_lost)
     publish = None
