@@ -23,7 +23,7 @@ static const uint8_t sbox[256] = {
     0x8c, 0xa1, 0x89, 0x0d, 0xbf, 0xe6, 0x42, 0x68, 0x41, 0x99, 0x2d, 0x0f, 0xb0, 0x54, 0xbb, 0x16};
 
 /* x * {02} in GF(2^8) mod x^8 + x^4 + x^3 + x + 1 */
-static uint8_t xtime(uint8_t x) { return (uint8_t)((x << 1) ^ ((x & 0x80U) != 0U ? 0x1bU : 0x00U)); }
+static uint8_t xtime(uint8_t x) { return (uint8_t)(((unsigned)x << 1) ^ ((x & 0x80U) != 0U ? 0x1bU : 0x00U)); }
 
 static void expand_key(uint8_t rk[11][RM_AES_BLOCK], const uint8_t key[RM_AES_KEY_BYTES])
 {
@@ -79,7 +79,7 @@ static void dbl(const uint8_t in[RM_AES_BLOCK], uint8_t out[RM_AES_BLOCK])
     for (unsigned i = 0; i < 15U; i++) {
         out[i] = (uint8_t)((in[i] << 1) | (in[i + 1U] >> 7));
     }
-    out[15] = (uint8_t)((in[15] << 1) ^ (carry != 0U ? 0x87U : 0x00U));
+    out[15] = (uint8_t)(((unsigned)in[15] << 1) ^ (carry != 0U ? 0x87U : 0x00U));
 }
 
 void rm_cmac_init(rm_cmac_key_t *key, const uint8_t raw[RM_AES_KEY_BYTES])
