@@ -77,6 +77,22 @@ const uint8_t *rm_port_table_blob(size_t *len)
     return NULL;
 }
 
+int rm_port_state_write(const uint8_t *data, size_t len)
+{
+    /* FILL IN (optional, port.h "Persistent state"): two flash slots, sequence number + CRC.
+     * The template keeps nothing. */
+    (void)data;
+    (void)len;
+    return 0;
+}
+
+long rm_port_state_read(uint8_t *buf, size_t cap)
+{
+    (void)buf;
+    (void)cap;
+    return 0; /* no stored state: every channel starts IDLE */
+}
+
 int rm_port_amp_ramp(uint16_t channel, int32_t volt_q11, uint16_t slew_v_per_ms)
 {
     /* FILL IN only if this node drives its amplifiers itself (otherwise DriveSegments go over

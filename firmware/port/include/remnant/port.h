@@ -68,8 +68,17 @@
  *
  * ---- Persistent state
  *  The Everett table (a blob of RM_TABLE_BLOB_BYTES, 4-byte aligned, validated by
- *  rm_table_from_blob) is the only persistent data: flash, a file, or the built-in uniform
- *  default (rm_table_build_uniform). Parameters set over the bus are not persistent. */
+ *  rm_table_from_blob): flash, a file, or the built-in uniform default (rm_table_build_uniform).
+ *  The configuration (targets, laws, writable parameters, the engaged channels: rm_core_engaged,
+ *  the command counter: rm_can_freshness) may be kept too, so a restart does not lose the shape:
+ *  the Linux port writes it to `--state FILE` (firmware/port/linux/state.c, text); an MCU port
+ *  provides the flash hook rm_port_state_write / rm_port_state_read below (optional: a port
+ *  without it starts every channel IDLE). After a restart the port applies it through
+ *  rm_core_command (SET_PARAM, SELECT_LAW), rm_core_set_targets, rm_can_restore_freshness, then
+ *  rm_core_restore for every engaged channel: a measurement only, no pulse; only channels
+ *  outside tol re-engage. Write when it changed, never from an interrupt, atomically (two flash
+ *  slots with a sequence number and a CRC: the newest valid one is read). The key itself is
+ *  provisioned with the node's configuration, never sent over the bus. */
 #ifndef REMNANT_PORT_H
 #define REMNANT_PORT_H
 
@@ -115,6 +124,12 @@ const uint8_t *rm_port_table_blob(size_t *len);
 /* Local amplifiers only (RM_PORT_HAS_AMPLIFIERS): ramp `channel` to volt_q11 (Q20.11, within
  * +-A_max) at slew V/ms. 0, or a negative error. */
 int rm_port_amp_ramp(uint16_t channel, int32_t volt_q11, uint16_t slew_v_per_ms);
+
+/* Optional flash hook (RM_PORT_HAS_STATE): store len bytes of state atomically (0, or a negative
+ * error; the previous copy stays valid until the new one is complete), and read the newest
+ * valid copy into buf (its length, 0 if none, or a negative error). */
+int rm_port_state_write(const uint8_t *data, size_t len);
+long rm_port_state_read(uint8_t *buf, size_t cap);
 
 /* 1 once a shutdown was requested (signal, switch, supervisor). */
 int rm_port_stop_requested(void);
