@@ -33,7 +33,8 @@ channels have +-5 %), tol 1e-3, cap 20 mirror iterations, slew 100 V/ms). Schedu
   4 ms whatever its height), so u = (I + c L) A is one monotone pulse per channel: the law runs
   on the effective amplitude and A = (I + c L)^-1 A_eff (c and L known: the sparse influence
   matrix, identified exactly here); ``sync+skew``: the same with frame k of 15 channels
-  starting k x 169.6 us later (the bus spreads the pulse); ``sync,c+20%``: inverted with a
+  starting k x 169.6 us later (the bus spreads the pulse), ``sync+skew,T=40ms`` with pulse
+  ramps of 40 ms instead of 4 ms (the skew a smaller share of them); ``sync,c+20%``: inverted with a
   coupling 20 % too high (an identification error).
 """
 from __future__ import annotations
@@ -130,7 +131,7 @@ def run_once(bus_name: str, tmp: Path, coupling: float, noise: float, nodes: tup
 
 
 # ---------------------------------------------------------------------- the double-precision study
-SCHEDULES = ("simultaneous", "colour5", "colour5+tail", "sync", "sync+skew", "sync,c+20%")
+SCHEDULES = ("simultaneous", "colour5", "colour5+tail", "sync", "sync+skew", "sync+skew,T=40ms", "sync,c+20%")
 SLEW_V_PER_S = 1e5  # 100 V/ms, the node's default
 TOL, CAP, A_MAX = 1e-3, 20, 400.0
 
@@ -232,8 +233,9 @@ def study_once(schedule: str, coupling: float, noise: float, seed: int):
             A = np.linalg.solve(M_est, laws.A)
             clipped += int(np.count_nonzero(np.abs(A) > A_MAX))
             A = np.clip(A, -A_MAX, A_MAX)
-            slews = np.maximum(np.abs(A) / 4e-3, 1.0)
-            y = pulse(plant, all_ch, A, slews=slews, skew=schedule == "sync+skew")
+            ramp_s = 40e-3 if "T=40ms" in schedule else 4e-3
+            slews = np.maximum(np.abs(A) / ramp_s, 1.0)
+            y = pulse(plant, all_ch, A, slews=slews, skew="skew" in schedule)
             laws.update(todo, y[todo])
             continue
         groups = [todo] if schedule == "simultaneous" else [todo[colours[todo] == k] for k in range(5)]
@@ -253,13 +255,13 @@ def study(couplings, noise, seed) -> list:
     rows = []
     print(f"double-precision study: 1 x {CHANNELS} channels (16 x 16), time-true coupling, noise {noise:g}, "
           f"tol {TOL:g}, cap {CAP} mirror iterations; converged (truth) = final true |e| <= tol + 3 sigma")
-    print(f"{'schedule':>13} | {'c':>5} | {'conv law':>8} | {'conv truth':>10} | {'it med':>6} | {'it max':>6} | "
+    print(f"{"schedule":>17} | {'c':>5} | {'conv law':>8} | {'conv truth':>10} | {'it med':>6} | {'it max':>6} | "
           f"{'mirror its':>10} | {'true|e| max':>11} | A clipped")
     for sched in SCHEDULES:
         for c in couplings:
             r = study_once(sched, c, noise, seed)
             rows.append(r)
-            print(f"{sched:>13} | {c:5.2f} | {r['converged_law']:8d} | {r['converged_truth']:10d} | "
+            print(f"{sched:>17} | {c:5.2f} | {r['converged_law']:8d} | {r['converged_truth']:10d} | "
                   f"{r['iterations_median']:6.1f} | {r['iterations_max']:6d} | {r['mirror_iterations']:10d} | "
                   f"{r['true_error_max']:11.2e} | {r['amplitudes_clipped']}", flush=True)
     return rows
