@@ -255,7 +255,7 @@ def study(couplings, noise, seed) -> list:
     rows = []
     print(f"double-precision study: 1 x {CHANNELS} channels (16 x 16), time-true coupling, noise {noise:g}, "
           f"tol {TOL:g}, cap {CAP} mirror iterations; converged (truth) = final true |e| <= tol + 3 sigma")
-    print(f"{"schedule":>17} | {'c':>5} | {'conv law':>8} | {'conv truth':>10} | {'it med':>6} | {'it max':>6} | "
+    print(f"{'schedule':>17} | {'c':>5} | {'conv law':>8} | {'conv truth':>10} | {'it med':>6} | {'it max':>6} | "
           f"{'mirror its':>10} | {'true|e| max':>11} | A clipped")
     for sched in SCHEDULES:
         for c in couplings:
