@@ -13,6 +13,7 @@ foreach(v IN ITEMS "remnant_can;remnant_core" "remnant_can_1024;remnant_core_102
     ${CMAKE_CURRENT_LIST_DIR}/src/auth.c
     ${CMAKE_CURRENT_LIST_DIR}/src/cmac.c
     ${CMAKE_CURRENT_LIST_DIR}/src/glue.c
+    ${CMAKE_CURRENT_LIST_DIR}/src/ids.c
     ${CMAKE_CURRENT_LIST_DIR}/src/queue.c
     ${CMAKE_CURRENT_LIST_DIR}/src/rx.c
     ${CMAKE_CURRENT_LIST_DIR}/src/tx.c)

@@ -113,3 +113,32 @@ def test_run_survives_a_restart(vcan, tmp_path, table, procs, who):
         assert sup.restarts[0] == 1
     else:
         assert sup.recoveries >= 1
+
+
+def test_canopen_identifier_layout(vcan, tmp_path, procs):
+    """--ids canopen: heartbeat at 0x780 + node, commands answered at 0x030 + node, statuses at
+    0x6A0 + node, nothing on CANopen's predefined identifiers."""
+    import can
+
+    from remnant.can.bus import open_bus
+
+    node = h.Proc("node3", [str(h.node_binary()), "--bus", vcan, "--node", "3", "--channels", "4",
+                             "--ids", "canopen"], tmp_path / "node.log")
+    procs.append(node)
+    node.wait_for_line("identifiers canopen layout")
+    bus = open_bus(vcan)
+    try:
+        query = bytes([4, 77, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])  # QUERY, Seq 77, every channel
+        bus.send(can.Message(arbitration_id=0x023, data=query, is_extended_id=False, is_fd=True,
+                             bitrate_switch=True))
+        seen = set()
+        deadline = time.monotonic() + 1.5
+        while time.monotonic() < deadline:
+            m = bus.recv(timeout=0.1)
+            if m is not None:
+                seen.add(m.arbitration_id)
+    finally:
+        bus.shutdown()
+    assert {0x783, 0x033, 0x6A3} <= seen, sorted(map(hex, seen))
+    assert not any(0x080 <= i < 0x680 or 0x700 <= i < 0x780 for i in seen), sorted(map(hex, seen))
+    assert node.alive()

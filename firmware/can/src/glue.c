@@ -13,6 +13,7 @@ int rm_can_glue_init(rm_can_glue_t *g, uint8_t node, uint16_t channels, uint32_t
     g->channels = channels;
     g->last_now = now_us;
     g->next_heartbeat = now_us; /* the first heartbeat goes out at once */
+    rm_can_bases_init(g);
     return 0;
 }
 
@@ -26,7 +27,7 @@ size_t rm_can_rx_ids(const rm_can_glue_t *g, uint32_t *ids, size_t cap)
         return 0;
     }
     for (; n < RM_CAN_RX_IDS && n < cap; n++) {
-        ids[n] = rm_can_id(bases[n], g->node);
+        ids[n] = rm_can_to_wire(g, rm_can_id(bases[n], g->node));
     }
     return n;
 }

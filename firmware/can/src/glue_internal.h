@@ -23,6 +23,14 @@ int rm_can_op_safe(uint8_t opcode);
 int rm_can_auth_check(rm_can_glue_t *g, uint32_t id, const uint8_t *frame, uint8_t len, uint32_t mac,
                       uint32_t freshness);
 
+/* ids.c: the layout's translation (the glue works with the schema's identifiers inside) */
+#define RM_CAN_ID_UNKNOWN 0xFFFFFFFFU
+void rm_can_bases_init(rm_can_glue_t *g);
+/* A received identifier as the schema's, or RM_CAN_ID_UNKNOWN (no message of this layout). */
+uint32_t rm_can_to_schema(const rm_can_glue_t *g, uint32_t id);
+/* A schema identifier as it goes on this bus. */
+uint32_t rm_can_to_wire(const rm_can_glue_t *g, uint32_t id);
+
 /* Advance the glue's clock (uptime accumulates across uint32 wraps). */
 void rm_can_clock(rm_can_glue_t *g, uint32_t now_us);
 

@@ -322,6 +322,11 @@ int rm_can_handle_frame(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, uint
         g->count.rx_ignored++;
         return 0;
     }
+    id = rm_can_to_schema(g, id); /* from here on the schema's identifiers */
+    if (id == RM_CAN_ID_UNKNOWN) {
+        g->count.rx_ignored++;
+        return 0;
+    }
     switch (rm_can_base(id)) {
     case RM_WIRE_HEARTBEAT_BASE: /* ours never comes back to us: another node has our number */
         g->count.rx_frames++;

@@ -403,6 +403,7 @@ int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_fr
     int r = next_frame(g, core, now_us, out);
     if (r == 1) {
         g->count.tx_frames++;
+        out->id = rm_can_to_wire(g, out->id);
     }
     return r;
 }

@@ -92,6 +92,9 @@ int main(int argc, char **argv)
         g_node.state_path = opts.state;
         g_node.state_next_us = rm_loop_now_us();
     }
+    if (opts.canopen_ids) {
+        (void)rm_can_set_bases(&g_node.glue, rm_can_bases_canopen()); /* a valid built-in layout */
+    }
     n_ids = rm_can_rx_ids(&g_node.glue, ids, sizeof ids / sizeof ids[0]);
     fd = rm_socketcan_open(opts.bus, ids, n_ids, msg, sizeof msg);
     if (fd < 0) {
@@ -100,12 +103,13 @@ int main(int argc, char **argv)
         return 1;
     }
     printf("remnant-node: node %u on %s: %u channels, %u amplifiers, tick %u us, table %s "
-           "(A_max %d.%03d V), commands %s\n",
+           "(A_max %d.%03d V), commands %s, identifiers %s\n",
            (unsigned)opts.node, opts.bus, (unsigned)opts.channels, (unsigned)opts.amplifiers,
            (unsigned)opts.tick_us, opts.table != NULL ? opts.table : "built-in uniform",
            (int)(table.a_max / RM_VOLT_ONE),
            (int)(((table.a_max % RM_VOLT_ONE) * 1000) / RM_VOLT_ONE),
-           opts.key_file != NULL ? "authenticated" : "not authenticated (no --key-file)");
+           opts.key_file != NULL ? "authenticated" : "not authenticated (no --key-file)",
+           opts.canopen_ids ? "canopen layout" : "schema layout");
     if (opts.state != NULL) {
         printf("remnant-node: state %s: %s\n", opts.state,
                restored ? "restored, engaged channels verified by a measurement" : "none yet, starting fresh");

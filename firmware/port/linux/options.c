@@ -42,6 +42,11 @@ void rm_options_usage(FILE *f)
             "                        node restores them, verifies each engaged channel with a\n"
             "                        measurement only (no pulse) and re-engages those outside\n"
             "                        tol (default: nothing kept, a restart starts all IDLE)\n"
+            "  -i, --ids LAYOUT      identifier layout: schema (default: protocol/remnant.dbc, what\n"
+            "                        the remnant host tools speak) or canopen (clear of CANopen's\n"
+            "                        predefined identifiers, NodeError 0x010 above all routine\n"
+            "                        traffic, drive 0x680, measurements 0x690, status 0x6A0,\n"
+            "                        heartbeat 0x780, commands 0x020..0x06F; + node)\n"
             "  -v, --verbose         print frame counters at exit\n"
             "  -V, --version         print the firmware and protocol versions and exit\n"
             "  -h, --help            show this help and exit\n"
@@ -78,6 +83,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
         {"table", required_argument, NULL, 'T'},
         {"key-file", required_argument, NULL, 'k'},
         {"state", required_argument, NULL, 's'},
+        {"ids", required_argument, NULL, 'i'},
         {"verbose", no_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
@@ -95,7 +101,7 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
     optind = 1;
     opterr = 0;
     for (;;) {
-        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:k:s:vhV", longopts, NULL);
+        int c = getopt_long(argc, argv, ":b:n:c:t:a:T:k:s:i:vhV", longopts, NULL);
         if (c == -1) {
             break;
         }
@@ -143,6 +149,13 @@ int rm_options_parse(rm_node_options_t *opts, int argc, char **argv, FILE *out, 
             break;
         case 'k':
             opts->key_file = optarg;
+            break;
+        case 'i':
+            if (strcmp(optarg, "schema") != 0 && strcmp(optarg, "canopen") != 0) {
+                fprintf(err, "remnant-node: bad --ids '%s' (schema or canopen)\n", optarg);
+                return RM_OPTS_ERROR;
+            }
+            opts->canopen_ids = strcmp(optarg, "canopen") == 0;
             break;
         case 's':
             if (optarg[0] == '\0') {

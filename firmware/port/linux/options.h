@@ -13,6 +13,7 @@ typedef struct rm_node_options {
     uint16_t amplifiers;    /* amplifiers shared by the channels (multiplexing), >= 1 */
     const char *table;      /* Everett table blob (remnant table build -o table.bin) */
     const char *key_file;   /* command key (32 hex digits): authenticated commands; NULL = off */
+    int canopen_ids;        /* 1: the CANopen-clear identifier layout (rm_can_bases_canopen) */
     const char *state;      /* state file (targets, laws, parameters across restarts); NULL = none */
     int verbose;            /* print received/sent frame counts at exit */
 } rm_node_options_t;

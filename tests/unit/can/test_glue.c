@@ -514,6 +514,57 @@ static void test_auth_targets(void **state)
     expect_single_ack(x, 7, RM_WIRE_OPCODE_ACK_SET_TARGETS, RM_WIRE_ERROR_BAD_LENGTH, 12);
 }
 
+/* the CANopen-clear layout: every frame on its base, NodeError first, a CANopen heartbeat with
+ * our node number is not a duplicate; bad layouts refused */
+static void test_canopen_id_layout(void **state)
+{
+    fixture_t *x = *state;
+    const uint16_t *b = rm_can_bases_canopen();
+    assert_int_equal(rm_can_set_bases(&x->glue, b), 0);
+    uint32_t ids[RM_CAN_RX_IDS];
+    assert_int_equal(rm_can_rx_ids(&x->glue, ids, RM_CAN_RX_IDS), RM_CAN_RX_IDS);
+    for (unsigned k = 0; k < RM_CAN_RX_IDS; k++) {
+        const uint32_t base = ids[k] & ~0xFU;
+        assert_false((base >= 0x180U && base < 0x680U) || (base >= 0x700U && base < 0x780U) || base == 0x100U ||
+                     (base >= 0x080U && base < 0x100U)); /* CANopen's predefined set */
+    }
+    for (unsigned k = 0; k < RM_CAN_MSGS; k++) assert_true(b[RM_CAN_MSG_NODE_ERROR] <= b[k]); /* highest priority */
+    drain(x);
+    uint8_t hb[RM_WIRE_HEARTBEAT_LENGTH] = {0};
+    assert_int_equal(rm_can_handle_frame(&x->glue, &x->core, x->now, 0x700U + NODE, hb, sizeof hb), 0);
+    assert_int_equal(rm_can_duplicate(&x->glue), 0); /* a CANopen node's heartbeat */
+    uint8_t d[RM_WIRE_NODE_COMMAND_LENGTH];
+    const rm_wire_node_command_t q = {.opcode = RM_OP_QUERY, .seq = 4, .channel_count = 1};
+    assert_int_equal(rm_wire_node_command_pack(d, sizeof d, &q), sizeof d);
+    assert_int_equal(rm_can_handle_frame(&x->glue, &x->core, x->now, b[RM_CAN_MSG_NODE_COMMAND] + NODE, d, sizeof d), 0);
+    x->now += RM_CAN_HEARTBEAT_US;
+    start_all(x, RM_Y_MICRO(100000)); /* acks, errors none, drive */
+    x->now += 1000U;
+    drain(x);
+    int seen_ack = 0, seen_hb = 0, seen_drive = 0;
+    for (size_t i = 0; i < x->nf; i++) {
+        const uint32_t base = x->f[i].id & ~0xFU;
+        assert_int_equal(x->f[i].id & 0xFU, NODE);
+        seen_ack |= base == b[RM_CAN_MSG_COMMAND_ACK];
+        seen_hb |= base == b[RM_CAN_MSG_HEARTBEAT];
+        seen_drive |= base == b[RM_CAN_MSG_DRIVE_SEGMENTS];
+        assert_true(base == b[RM_CAN_MSG_COMMAND_ACK] || base == b[RM_CAN_MSG_HEARTBEAT] ||
+                    base == b[RM_CAN_MSG_DRIVE_SEGMENTS] || base == b[RM_CAN_MSG_CHANNEL_STATUS]);
+    }
+    assert_true(seen_ack && seen_hb && seen_drive);
+    /* refused layouts leave the current one */
+    uint16_t bad[RM_CAN_MSGS];
+    memcpy(bad, b, sizeof bad);
+    bad[RM_CAN_MSG_HEARTBEAT] = bad[RM_CAN_MSG_NODE_ERROR];
+    assert_int_equal(rm_can_set_bases(&x->glue, bad), -RM_ERR_INVALID_ARGUMENT);
+    bad[RM_CAN_MSG_HEARTBEAT] = 0x785;
+    assert_int_equal(rm_can_set_bases(&x->glue, bad), -RM_ERR_INVALID_ARGUMENT);
+    bad[RM_CAN_MSG_HEARTBEAT] = 0x800;
+    assert_int_equal(rm_can_set_bases(&x->glue, bad), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_can_rx_ids(&x->glue, ids, 1), 1);
+    assert_int_equal(ids[0], b[RM_CAN_MSG_NODE_COMMAND] + NODE);
+}
+
 /* frames the kernel dropped: counted into the heartbeat, one RX_OVERFLOW NodeError */
 static void test_rx_dropped_counted_and_reported(void **state)
 {
@@ -1462,6 +1513,7 @@ int main(void)
         T(test_drive_frames_full_measures_grouped),
         T(test_forged_measurements_never_iterate),
         T(test_duplicate_node_refuses_to_drive),
+        T(test_canopen_id_layout),
         T(test_auth_off_by_default),
         T(test_auth_commands),
         T(test_auth_targets),

@@ -97,6 +97,21 @@ enum {
 };
 
 #define RM_CAN_RX_IDS 6U /* identifiers a node receives (rm_can_rx_ids) */
+
+/* The messages, for the identifier layout (rm_can_set_bases). */
+enum {
+    RM_CAN_MSG_NODE_COMMAND,
+    RM_CAN_MSG_COMMAND_ACK,
+    RM_CAN_MSG_SET_TARGETS,
+    RM_CAN_MSG_SECURED_COMMAND,
+    RM_CAN_MSG_SECURED_TARGETS,
+    RM_CAN_MSG_DRIVE_SEGMENTS,
+    RM_CAN_MSG_MEASUREMENTS,
+    RM_CAN_MSG_CHANNEL_STATUS,
+    RM_CAN_MSG_NODE_ERROR,
+    RM_CAN_MSG_HEARTBEAT,
+    RM_CAN_MSGS
+};
 #define RM_CAN_MEAS_ASKED 0x100U /* meas_seq: a measurement is awaited */
 #ifndef RM_CAN_DUPLICATE_HOLD_US
 #define RM_CAN_DUPLICATE_HOLD_US 3000000U /* refuse to drive this long after a duplicate's heartbeat */
@@ -154,6 +169,7 @@ typedef struct rm_can_glue {
     uint32_t dup_seen;            /* last heartbeat with our identifier from another sender */
     uint8_t dup_on;               /* dup_seen is valid */
     uint8_t auth_on;              /* a key is set: moving commands must be authenticated */
+    uint16_t bases[RM_CAN_MSGS];  /* identifier base of each message on this bus (ids.c) */
     uint32_t freshness;           /* the last accepted Freshness of a secured frame */
     rm_cmac_key_t key;
     uint32_t stops_seen;          /* rm_core_faults().stops already reported */
@@ -184,6 +200,16 @@ int rm_can_poll_tx(rm_can_glue_t *g, rm_core_t *core, uint32_t now_us, rm_can_fr
  * room; frames handled anyway are answered as far as the queue allows, the rest counted and
  * reported (TX_OVERFLOW NodeError, Heartbeat.FramesDropped). */
 int rm_can_rx_ready(const rm_can_glue_t *g);
+
+/* The identifier layout: bases[RM_CAN_MSG_*] (ID = base + node; each a multiple of 16, at most
+ * 0x7F0, all different, else -RM_ERR_INVALID_ARGUMENT and nothing changes). Default: the
+ * schema's (protocol v2, what the host tools speak). rm_can_bases_canopen() is a layout clear of
+ * CANopen's predefined identifiers (NodeError 0x010, commands 0x020-0x06F, drive 0x680,
+ * measurements 0x690, status 0x6A0, heartbeat 0x780), NodeError above all routine traffic;
+ * a host on it needs the same bases (the DBC lists the schema's). Call before rm_can_rx_ids. */
+int rm_can_set_bases(rm_can_glue_t *g, const uint16_t *bases);
+const uint16_t *rm_can_bases_schema(void);
+const uint16_t *rm_can_bases_canopen(void);
 
 /* The node's command key (16 bytes, AES-128), or NULL: authentication off (the default). With a
  * key, NodeCommand / SetTargets that move the mirror (everything but QUERY, GET_PARAM, STOP,
