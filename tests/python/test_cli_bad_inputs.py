@@ -109,6 +109,8 @@ CASES = [
     (["shape", "load", "missing.csv"], RUNTIME, "missing.csv: no such file"),
     (["shape", "load", "bad.csv"], USAGE, "bad.csv: row 1 lacks node, channel or target"),
     (["shape", "load", "good.csv"], RUNTIME, NOBUS),
+    (["shape", "load", "far.csv"], USAGE, "far.csv: node 0 channel 5000 outside nodes 0..15, channels 0..1023"),
+    (["shape", "load", "high.csv"], USAGE, "high.csv: target 7 of node 0 channel 1 outside [-2, 2)"),
     (["shape", "--layout", "missing.csv", "--flat", "0.1"], RUNTIME, "missing.csv: no such file"),
     (["shape", "--layout", "words.txt", "--flat", "0.1"], USAGE, "words.txt: not a layout file"),
     (["shape", "--layout", "good.csv", "--flat", "0.1"], USAGE, "missing x,y"),
@@ -238,6 +240,8 @@ def results(tmp_path_factory):
     (cwd / "junk.npy").write_bytes(b"not numpy")
     (cwd / "bad.csv").write_text("node,channel\n0,1\n")
     (cwd / "good.csv").write_text("node,channel,target\n0,1,0.1\n")
+    (cwd / "far.csv").write_text("node,channel,target\n0,5000,0.1\n")
+    (cwd / "high.csv").write_text("node,channel,target\n0,1,7\n")
     with ThreadPoolExecutor(max_workers=4) as pool:
         done = list(pool.map(lambda c: _run(c[0], cwd), CASES))
     return {tuple(c[0]): r for c, r in zip(CASES, done)}, cwd
@@ -255,7 +259,8 @@ def test_bad_input_is_one_line_and_the_right_exit_code(results, argv, code, frag
 
 def test_nothing_is_created_by_a_refused_command_line(results):
     _, cwd = results
-    assert sorted(p.name for p in cwd.iterdir()) == ["afile", "bad.csv", "good.csv", "junk.npy", "words.txt"]
+    assert sorted(p.name for p in cwd.iterdir()) == ["afile", "bad.csv", "far.csv", "good.csv", "high.csv", "junk.npy",
+                                                  "words.txt"]
 
 
 NODE_BINARY = Path(__file__).resolve().parents[2] / "build" / "firmware" / "port" / "linux" / "remnant-node"

@@ -205,8 +205,14 @@ def load(args) -> int:
         rows = shapes.load_shape(args.path)
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    from remnant.layout import CHANNEL_MAX
+    from remnant.wire import MAX_NODES
+
     per_node: dict[int, list] = {}
     for r in rows:
+        if not (0 <= r["node"] < MAX_NODES and 0 <= r["channel"] <= CHANNEL_MAX):
+            raise CliError(f"{args.path}: node {r['node']} channel {r['channel']} outside "
+                           f"nodes 0..{MAX_NODES - 1}, channels 0..{CHANNEL_MAX}")
         if not TARGET_MIN <= r["target"] <= TARGET_MAX:
             raise CliError(f"{args.path}: target {r['target']:g} of node {r['node']} channel "
                            f"{r['channel']} outside [-2, 2)")
