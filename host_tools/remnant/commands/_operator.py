@@ -107,8 +107,7 @@ def channel_command(opcode: str):
 # ------------------------------------------------------------------ what the node says
 #: the read-only channel parameters the view reads by GET_PARAM (when the wire has them)
 VIEW_PARAMS = ("target", "v_now", "fault_cause")
-GET_WINDOW = int(os.environ.get("REMNANT_GET_WINDOW", "24"))  # GET_PARAM requests in flight
-# at once: the node acks each and its ack queue holds 32
+GET_WINDOW = 24  # GET_PARAM requests in flight at once: the node acks each, its ack queue holds 32
 
 
 def enum_name(enum, value) -> str:
