@@ -404,7 +404,8 @@ def test_status_watch_refreshes(node, capsys):
                "--refreshes", "3") == 0
     queries = [c for c in r.commands if c["Opcode"] == Opcode.QUERY]
     assert len(queries) == 3
-    assert "4 HOLD" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "4 HOLD" in out and "node 0 IDLE, up 0.0 s: 0 active" in out
 
 
 def test_clear_sends_clear_fault_and_names_the_causes(node, capsys):

@@ -83,7 +83,7 @@ def watch(args, c, first: int, n: int) -> int:
                 rows, notes = channel_view(c, args.node, first, n)
                 stamp = time.strftime("%H:%M:%S")
                 live.update(Group(status_table(rows, f"{title(args, c.a_max(args.node))}, {stamp}"),
-                                  state_counts(rows), *notes), refresh=True)
+                                  state_counts(rows), health(c, args.node), *notes), refresh=True)
                 shown += 1
                 if args.refreshes and shown >= args.refreshes:
                     return 0
@@ -110,6 +110,21 @@ def watch_json(args, c, first: int, n: int) -> int:
     except KeyboardInterrupt:
         pass
     return 0
+
+
+def health(c, node: int) -> str:
+    """The node's next Heartbeat as a line: state, uptime, channel counts, frames dropped."""
+    from remnant.cli import CliError
+    from remnant.commands._operator import enum_name
+    from remnant.wire import NodeState
+
+    try:
+        hb = c.heartbeat(node, timeout=0.3)
+    except CliError:
+        return f"node {node}: no heartbeat within 0.3 s"
+    return (f"node {node} {enum_name(NodeState, hb['State'])}, up {hb['UptimeMs'] / 1000:.1f} s: "
+            f"{hb['Active']} active, {hb['Holding']} holding, {hb['Faulted']} faulted, "
+            f"{hb['FramesDropped']} frames dropped")
 
 
 def cell(row: dict, key: str, fmt: str) -> str:
