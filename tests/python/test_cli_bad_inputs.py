@@ -146,6 +146,7 @@ CASES = [
     (["report"], USAGE, "give an lcm-logger file LOG, or --can-log FILE"),
     (["report", "missing.lcm"], RUNTIME, "missing.lcm: no such file"),
     (["report", "--worst", "99", "x.lcm"], USAGE, "--worst: 99 is not in 0..20"),
+    (["monitor", "--layout", "missing.csv", "--once"], RUNTIME, "missing.csv: no such file"),
     # plant
     (["plant", "--bitrate", "0"], USAGE, "--bitrate: 0 is not"),
     (["plant", "--data-bitrate", "nan"], USAGE, "--data-bitrate: nan"),
