@@ -575,6 +575,9 @@ class PlantNode:
         st.bus_down_events += 1
         dropped = len(self._due)
         st.answers_dropped += dropped
+        for entry in self._due:  # the timed plant's tickets of the dropped answers are taken
+            if isinstance(entry[3], PendingAnswer):
+                self.server.answer(entry[3])
         self._due.clear()
         t0 = time.monotonic()
         print(f"plant: bus {self.name} is down ({why}): {dropped} answers dropped, waiting for it "

@@ -161,12 +161,13 @@ def test_watchdog_ramps_a_silent_node_to_zero(vcan, plant_factory, tmp_path):
     assert s["watchdog_trips"] == 2 and s["watchdog_channels"] == 6 and s["unsafe_segments"] == 0
 
 
-def test_bus_down_and_up(vcan, plant_factory, tmp_path):
+@pytest.mark.parametrize("coupling", ["0", "0.1"])
+def test_bus_down_and_up(vcan, plant_factory, tmp_path, coupling):
     import socket
     import time
 
     summary = tmp_path / "plant.json"
-    p = plant_factory(nodes=(0,), channels=32, extra=["--summary-json", str(summary)])
+    p = plant_factory(nodes=(0,), channels=32, extra=["--summary-json", str(summary), "--coupling", coupling])
     em = h.NodeEmulator(vcan, nodes=(0,), channels=32)
     try:
         em.iteration({0: np.full(32, 100.0)})
