@@ -1,11 +1,12 @@
-"""The fault suite over vcan (issue 10 item 12), the faults the node's own features make testable:
-the plant killed and restarted, the plant frozen (SIGSTOP) for 3 s, a second node with the same
-number, 3 000 forged measurements. Each checks: the node does not crash, the fault is visible
-(NodeError with its code, the channel's fault_cause by GET_PARAM, the heartbeat), nothing is
-driven by what should be refused, and it recovers (CLEAR_FAULT + START converges) once the fault
-is gone. A summary line is printed at the end of the module.
-Not here yet: bus down/up, cangen flood, node kill/restart with --state, frames dropped /
-duplicated / reordered / corrupted between node and plant (see the report of issue 10)."""
+"""The fault suite over vcan (issue 10 item 12): the plant killed and restarted, the plant frozen
+(SIGSTOP) for 3 s, a second node with the same number, a stray sender against a node with a key,
+the node killed and restarted with --state, a flood of 20 000 commands, a cangen flood during a
+run, the bus down and up, 3 000 forged measurements. Each checks: the node does not crash, the
+fault is visible (NodeError with its code, the channel's fault_cause by GET_PARAM, the refusal
+of START, the heartbeat), nothing is driven by what should be refused, and it recovers
+(CLEAR_FAULT + START converges) once the fault is gone. A summary line is printed at the end.
+Not here: frames dropped / duplicated / reordered / corrupted between node and plant (a relay
+process in the middle), unsafe-segment counts from the plant's --summary-json."""
 from __future__ import annotations
 
 import os
@@ -271,6 +272,116 @@ def test_node_killed_and_restarted_with_state(vcan, tmp_path, table, procs, clie
         ok = True
     finally:
         RESULTS.append(("node kill + --state restart", ok))
+
+
+def test_command_flood_answered_or_counted(vcan, tmp_path, procs, client):
+    """20 000 GET_PARAM frames sent unpaced: the node receives each one or counts it as dropped
+    (the kernel's SO_RXQ_OVFL count goes into its dropped count and Heartbeat.FramesDropped), and
+    answers every one it received (its own counters, printed at exit with -v: a listener in
+    Python loses acks in its own socket queue, so acks seen on the bus are not the measure)."""
+    import re
+
+    ok = False
+    try:
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH)
+        procs.append(node)
+        from remnant.can.bus import send_message
+        from remnant.wire import ParamId
+
+        n = 20000
+        data = bytes([9, 0, 0, 0, 1, 0, 0, int(ParamId.A_MAX), 0, 0, 0, 0])  # GET_PARAM a_max, node
+        msg = can.Message(arbitration_id=0x020, data=data, is_extended_id=False, is_fd=True,
+                          bitrate_switch=True)
+        for _ in range(n):
+            send_message(client.bus, msg)
+        hb = client.heartbeat(0, timeout=3.0)
+        time.sleep(1.0)  # the node drains its queue
+        assert node.alive()
+        node.stop()
+        line = re.search(r"rx (\d+) tx (\d+) .* dropped (\d+)", node.output())
+        assert line, node.output()[-2000:]
+        rx, tx, dropped = map(int, line.groups())
+        assert rx + dropped >= n, (rx, dropped)
+        assert tx >= rx  # one CommandAck per command received, plus heartbeats
+        assert hb["FramesDropped"] <= dropped
+        print(f"flood: {n} sent, node received {rx}, sent {tx}, counted {dropped} dropped")
+        ok = True
+    finally:
+        RESULTS.append(("command flood", ok))
+
+
+def test_cangen_flood_during_a_run(vcan, tmp_path, table, procs, client):
+    """Random frames (cangen, any identifier, FD) during a run: no crash, the run converges."""
+    import shutil
+    import subprocess
+
+    ok = False
+    try:
+        if shutil.which("cangen") is None:
+            pytest.skip("cangen (can-utils) not installed")
+        procs.append(h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH))
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table)
+        procs.append(node)
+        targets(client)
+        gen = subprocess.Popen(["cangen", vcan, "-f", "-b", "-g", "0.2", "-n", "5000"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            client.command(0, "START")
+            rows = converge(client)
+        finally:
+            gen.kill()
+            gen.wait()
+        assert node.alive()
+        assert all(r["state"] in (ChannelState.HOLD, ChannelState.FAULT) for r in rows)
+        good = [r for r in rows if r["stop_reason"] == StopReason.CONVERGED and abs(r["error"]) <= PARAMS["tol"].default]
+        assert len(good) >= CH - 1, rows  # a random frame may fault one (a forged SENSOR_LOST)
+        ok = True
+    finally:
+        RESULTS.append(("cangen flood", ok))
+
+
+def test_bus_down_and_up(vcan, tmp_path, table, procs, client):
+    """The interface goes down for 1 s during a run: the node stays up, its heartbeat comes back,
+    channels left waiting are faulted with their cause or finish, and clear + start converges."""
+    import shutil
+    import subprocess
+
+    ok = False
+    try:
+        if shutil.which("ip") is None or os.geteuid() != 0:
+            pytest.skip("needs ip(8) and root (the VM of tests/e2e/vm/run)")
+        plant = h.start_plant(vcan, tmp_path / "plant.log", nodes=(0,), channels=CH)
+        procs.append(plant)
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table, amplifiers=4)
+        procs.append(node)
+        client.set_param(0, "slew", 5)
+        targets(client)
+        client.command(0, "START")
+        time.sleep(0.3)
+        subprocess.run(["ip", "link", "set", vcan, "down"], check=True)
+        time.sleep(1.0)
+        subprocess.run(["ip", "link", "set", vcan, "up"], check=True)
+        time.sleep(2.0)  # measurements lost while down: the node faults what waited for them
+        assert node.alive(), node.output()[-2000:]
+        for attempt in range(3):  # our own socket reports the ENETDOWN it saw once
+            try:
+                client.heartbeat(0, timeout=2.0)
+                break
+            except can.CanOperationError:
+                if attempt == 2:
+                    raise
+        if not plant.alive():  # the plant's own survival is its own test
+            procs.append(h.start_plant(vcan, tmp_path / "plant2.log", nodes=(0,), channels=CH))
+        client.set_param(0, "slew", 100)
+        converge(client)  # the run that saw the gap ends (held, capped or faulted) first
+        client.command(0, "CLEAR_FAULT")
+        assert client.command(0, "START").detail == CH  # every channel afresh
+        rows = converge(client)
+        assert all_converged(rows), [r for r in rows if r["stop_reason"] != StopReason.CONVERGED
+                                     or abs(r["error"]) > PARAMS["tol"].default] + [plant.alive()]
+        ok = True
+    finally:
+        RESULTS.append(("bus down/up", ok))
 
 
 def test_forged_measurements_never_act(vcan, tmp_path, table, procs, client):
