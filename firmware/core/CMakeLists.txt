@@ -14,6 +14,7 @@ set(RM_CORE_SOURCES
   src/law_secant.c
   src/law_safe_secant.c
   src/hold.c
+  src/learn.c
   src/core.c
   src/command.c
   src/param.c

@@ -4,7 +4,7 @@
 
 #define HOLD_WINDOW 32U /* at this many readings the average is halved to 16: old ones fade */
 
-int rm_law_hold_reading(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y,
+int rm_law_hold_reading(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t y,
                         rm_law_step_t *out)
 {
     if (s == NULL || p == NULL || m == NULL || m->table == NULL || out == NULL) {

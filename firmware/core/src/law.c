@@ -121,13 +121,14 @@ int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, c
 }
 
 /* One law iteration: shared checks, then the law's step. */
-static int update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y, rm_law_step_t *out)
+static int update(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t y, rm_law_step_t *out)
 {
     if (s == NULL || p == NULL || m == NULL || m->table == NULL || out == NULL || (unsigned)s->law >= RM_LAW_COUNT) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
     const rm_law_ops_t *ops = laws[s->law];
     const int32_t a_max = m->table->a_max;
+    (void)rm_learn_observe(m, s->a, s->reset_sign, y); /* refuses only what it cannot learn */
     const int32_t e = rm_sub_sat(y, s->target);
     s->e = e;
     s->y = y;
@@ -201,7 +202,7 @@ static int update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
     return 0;
 }
 
-int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y, rm_law_step_t *out)
+int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t y, rm_law_step_t *out)
 {
     const int rc = update(s, p, m, y, out);
     if (rc == 0 && (out->stop_reason == RM_STOP_ITERATION_CAP || out->stop_reason == RM_STOP_UNREACHABLE) &&
@@ -241,7 +242,7 @@ static void local_window(rm_law_state_t *s, const rm_model_t *m)
     s->flags |= RM_LAW_FL_LOCAL;
 }
 
-int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t e_est,
+int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t e_est,
                     rm_law_step_t *out)
 {
     if (s == NULL || p == NULL || m == NULL || m->table == NULL || out == NULL || (unsigned)s->law >= RM_LAW_COUNT) {

@@ -105,10 +105,16 @@ static int64_t everett_dpos(const rm_table_t *t, int32_t pa, int32_t pb, int sel
 
 static int32_t total(const rm_table_t *t) { return rm_table_at(t, RM_MODEL_LEVELS - 1U, 0U); }
 
+/* The learned gain (learn.h) on a value about the offset. */
+static int64_t learned(const rm_model_t *m, int64_t v)
+{
+    return m->learn.gain == RM_GAIN_ONE ? v : rm_shr_round64(v * m->learn.gain, RM_GAIN_FRAC_BITS);
+}
+
 static int32_t norm_to_y(const rm_model_t *m, int32_t yn)
 {
     const int64_t v = rm_shr_round64((int64_t)yn * m->gain, RM_EV_FRAC_BITS + RM_GAIN_FRAC_BITS - RM_Y_FRAC_BITS);
-    return rm_sat32(v + m->offset);
+    return rm_sat32(learned(m, v) + m->offset);
 }
 
 int rm_model_calibration(const rm_table_t *table, int32_t channel_gain, int32_t channel_offset, int32_t *gain,
@@ -144,6 +150,7 @@ int rm_model_init(rm_model_t *m, const rm_table_t *table, int32_t channel_gain, 
     m->y = -total(table);
     m->y_prev = m->y;
     m->merges = 0;
+    rm_learn_reset(&m->learn);
     for (unsigned i = 1; i < RM_MODEL_DEPTH; i++) {
         m->pts[i] = 0;
     }
@@ -272,12 +279,18 @@ static int64_t rho_norm(const rm_table_t *t, int32_t A, int reset_sign)
     return (int64_t)total(t) - 2 * (int64_t)everett_pos(t, LAST_POS, pa) + 2 * (int64_t)everett_pos(t, pz, pa);
 }
 
+/* rho(A) in Q11.20, the learned gain (learn.h) applied. */
+static int32_t rho_y(const rm_model_t *m, int32_t A, int reset_sign)
+{
+    return norm_to_y(m, rm_sat32(rho_norm(m->table, A, reset_sign)));
+}
+
 int rm_model_rho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *y)
 {
     if (y == NULL || !side_ok(m, A, reset_sign)) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
-    *y = norm_to_y(m, rm_sat32(rho_norm(m->table, A, reset_sign)));
+    *y = rho_y(m, A, reset_sign);
     return 0;
 }
 
@@ -312,7 +325,7 @@ int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope
         d = 2 * (everett_dpos(t, pz, pa, 1) - everett_dpos(t, LAST_POS, pa, 1));
     }
     const int64_t s = rm_shr_round64(d * rm_shr_round64(t->pos_mul, 8), 27);   /* Q8.24 per volt */
-    *slope = rm_sat32(rm_shr_round64(s * m->gain, RM_GAIN_FRAC_BITS));
+    *slope = rm_sat32(learned(m, rm_shr_round64(s * m->gain, RM_GAIN_FRAC_BITS)));
     return 0;
 }
 
@@ -325,17 +338,17 @@ int rm_model_rho_inv(const rm_model_t *m, int32_t y, int reset_sign, int32_t *A)
     /* Compare in the normalized domain: rho(A) >= y  <=>  rho_norm(A) >= yn (gain > 0). */
     if (reset_sign < 0) {
         int32_t lo = 0, hi = t->a_max;
-        if (norm_to_y(m, rm_sat32(rho_norm(t, 0, -1))) >= y) {
+        if (rho_y(m, 0, -1) >= y) {
             *A = 0;
             return 0;
         }
-        if (norm_to_y(m, rm_sat32(rho_norm(t, hi, -1))) < y) {
+        if (rho_y(m, hi, -1) < y) {
             *A = hi;
             return 0;
         }
         while (hi - lo > 1) { /* rho(lo) < y <= rho(hi) */
             const int32_t mid = lo + (hi - lo) / 2;
-            if (norm_to_y(m, rm_sat32(rho_norm(t, mid, -1))) >= y) {
+            if (rho_y(m, mid, -1) >= y) {
                 hi = mid;
             } else {
                 lo = mid;
@@ -345,17 +358,17 @@ int rm_model_rho_inv(const rm_model_t *m, int32_t y, int reset_sign, int32_t *A)
         return 0;
     }
     int32_t lo = -t->a_max, hi = 0;
-    if (norm_to_y(m, rm_sat32(rho_norm(t, 0, 1))) <= y) {
+    if (rho_y(m, 0, 1) <= y) {
         *A = 0;
         return 0;
     }
-    if (norm_to_y(m, rm_sat32(rho_norm(t, lo, 1))) > y) {
+    if (rho_y(m, lo, 1) > y) {
         *A = lo;
         return 0;
     }
     while (hi - lo > 1) { /* rho(lo) <= y < rho(hi) */
         const int32_t mid = lo + (hi - lo) / 2;
-        if (norm_to_y(m, rm_sat32(rho_norm(t, mid, 1))) <= y) {
+        if (rho_y(m, mid, 1) <= y) {
             lo = mid;
         } else {
             hi = mid;

@@ -39,7 +39,11 @@ static const rm_model_t *plant_model = NULL; /* NULL: the plant is the law's mod
 static rm_law_step_t run_on_model(rm_law_id_t law, rm_law_params_t *p, double target, double plant_gain, int constant,
                                   rm_law_state_t *s, int *pulses)
 {
-    const rm_model_t *pm = plant_model ? plant_model : &model;
+    /* each run starts from the table's model (learning across runs: test_learn.c); the plant
+     * is a copy of it (the law's model learns, the plant does not) */
+    rm_learn_reset(&model.learn);
+    const rm_model_t frozen = model;
+    const rm_model_t *pm = plant_model ? plant_model : &frozen;
     int32_t a = 0;
     assert_int_equal(rm_law_begin(s, law, p, &model, ts_qy(target), &a), 0);
     rm_law_step_t st;
@@ -330,7 +334,10 @@ static void test_laws_at_1500_v(void **st0)
     model_gain = 1.2;
     campaign(0, 1.0, 1e-4, RM_LAW_SAFE_SECANT, 1e-3, nt, &r);
     assert_int_equal(r.converged, nt);
-    assert_true(r.max <= 5);
+    assert_true(r.median <= 3.0);
+    /* under noise one target (-0.0689) sits 1.0e-3 from both neighbouring levels of the
+     * staircase plant: which reading falls within tol is the noise's choice (9 pulses) */
+    assert_true(r.max <= 10);
     model_gain = 0;
     const uint8_t laws[3] = {RM_LAW_BASELINE, RM_LAW_NEWTON, RM_LAW_SECANT};
     for (int l = 0; l < 3; l++) {

@@ -150,6 +150,7 @@ static void test_vs_sim_relay_grid(void **st)
             if (row > strip) strip = row;
         }
         double max_err = 0, max_bound = 0;
+        int compared = 0;
         for (int h = 0; h < 10; h++) {
             rm_model_t m;
             assert_int_equal(rm_model_init(&m, t, RM_GAIN_ONE, 0), 0);
@@ -160,13 +161,18 @@ static void test_vs_sim_relay_grid(void **st)
                 const double ys = rs_plant_apply(p, ts_v(q));
                 const double bound = 2.0 * strip * (m.n + 1) + FW_REF_BOUND;
                 const double e = fabs(fw_out(&m) - ys);
+                if (m.merges > 0) {
+                    break; /* the bounded stack forgot an inner loop (test_merge checks that) */
+                }
+                compared++;
                 if (e > max_err) max_err = e;
                 if (bound > max_bound) max_bound = bound;
                 assert_true(e <= bound);
             }
         }
-        printf("# %s vs sim relay grid n=%d: max |err| = %.3g (bound per step 2*strip*(points+1), strip = %.3g, max %.3g)\n",
-               names[which], nf, max_err, strip, max_bound);
+        printf("# %s vs sim relay grid n=%d: max |err| = %.3g (bound per step 2*strip*(points+1), strip = %.3g, max %.3g), %d steps before a merge\n",
+               names[which], nf, max_err, strip, max_bound, compared);
+        assert_true(compared >= 100); /* of 300: most random histories fit RM_MODEL_DEPTH */
         rs_plant_free(p);
     }
 }

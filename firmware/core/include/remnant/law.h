@@ -123,8 +123,9 @@ int rm_law_begin(rm_law_state_t *s, rm_law_id_t law, const rm_law_params_t *p, c
                  int32_t target, int32_t *a_first);
 
 /* Process the measurement y (Q11.20) of the pulse s->a: updates s, fills *out. On
- * RM_STOP_NONE, s->a is the next amplitude (== out->a_next) and s->k was incremented. */
-int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y,
+ * RM_STOP_NONE, s->a is the next amplitude (== out->a_next) and s->k was incremented. The
+ * model learns the point (A_k, y) first (learn.h), so this step already uses it. */
+int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t y,
                   rm_law_step_t *out);
 
 /* Re-engage a converged, holding channel from its held amplitude s->a (never from scratch):
@@ -136,7 +137,7 @@ int rm_law_update(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t 
  * clamped to the window (pinned at an edge, that edge moves out by the width), SAFE_SECANT with the window as its
  * bracket (an end widened to the side only if the bracket collapses against it). Fills *out as
  * rm_law_update (a stop reason if the law refuses to move: then the channel keeps holding). */
-int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t e_est,
+int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t e_est,
                     rm_law_step_t *out);
 
 /* A reading of a channel HOLDing after CONVERGED (no pulse since: the remnant is the held one)
@@ -148,7 +149,7 @@ int rm_law_reengage(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_
  * Converging takes |e| <= tol, re-engaging more: that gap is the hysteresis. out->stop_reason:
  * RM_STOP_CONVERGED: keep holding; RM_STOP_NONE: pulse out->a_next (s re-engaged); another
  * stop reason: the law refused to move (keep holding, s says why). */
-int rm_law_hold_reading(rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t y,
+int rm_law_hold_reading(rm_law_state_t *s, const rm_law_params_t *p, rm_model_t *m, int32_t y,
                         rm_law_step_t *out);
 
 #ifdef __cplusplus

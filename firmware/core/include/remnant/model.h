@@ -32,6 +32,7 @@
 
 #include <stdint.h>
 #include "remnant/fixed.h"
+#include "remnant/learn.h"
 #include "remnant/table.h"
 
 #ifdef __cplusplus
@@ -39,7 +40,8 @@ extern "C" {
 #endif
 
 #ifndef RM_MODEL_DEPTH
-#define RM_MODEL_DEPTH 16
+#define RM_MODEL_DEPTH 6 /* the controller's drive needs 4; 6 leaves room for a short excursion
+                          * and pays for the learned correction (learn.h) in RAM */
 #endif
 #if RM_MODEL_DEPTH < 4 || RM_MODEL_DEPTH > RM_MODEL_LEVELS + 1
 #error "RM_MODEL_DEPTH must be in 4..RM_MODEL_LEVELS+1"
@@ -55,6 +57,8 @@ typedef struct rm_model {
     int32_t pts[RM_MODEL_DEPTH]; /* extrema p_0 .. p_{n-2} and the current input p_{n-1}, Q20.11 */
     uint8_t n;                   /* number of points, 1..RM_MODEL_DEPTH */
     uint8_t merges;              /* merges done since init (saturating at 255) */
+    rm_learn_t learn;            /* the correction learned from measured points (learn.h): its
+                                  * gain multiplies every output and slope below */
 } rm_model_t;
 
 /* Bind a model to a table with a channel gain (Q16.16, > 0) and offset (Q11.20), and put it in

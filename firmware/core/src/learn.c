@@ -1,0 +1,63 @@
+/* remnant core: the per-channel learned correction (learn.h). */
+#include "remnant/learn.h"
+#include "remnant/model.h"
+
+#define PROD_SHIFT 20U        /* Q11.20 products -> Q.20 in the sums */
+#define WINDOW 32U            /* at this many points the sums are halved */
+#define X_MIN (RM_Y_ONE / 16) /* |x - o| below this: no gain information */
+#define SPAN_MIN ((int32_t)1 << (2 * RM_Y_FRAC_BITS - PROD_SHIFT - 8)) /* sum (x - o)^2 >= 1/256 */
+#define FIT_RATIO 1000        /* residuals <= sum (y - o)^2 / FIT_RATIO: the gain explains them */
+
+void rm_learn_reset(rm_learn_t *l)
+{
+    if (l == NULL) {
+        return;
+    }
+    l->sxy = 0;
+    l->sxx = 0;
+    l->syy = 0;
+    l->gain = RM_GAIN_ONE;
+    l->n = 0;
+}
+
+int rm_learn_observe(struct rm_model *m, int32_t A, int reset_sign, int32_t y)
+{
+    if (m == NULL || m->table == NULL || y < RM_Y_WIRE_MIN || y > RM_Y_WIRE_MAX) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    rm_model_t base = *m; /* the model without what was learned: x */
+    base.learn.gain = RM_GAIN_ONE;
+    int32_t x = 0;
+    const int rc = rm_model_rho(&base, A, reset_sign, &x);
+    if (rc < 0) {
+        return rc;
+    }
+    const int64_t xo = (int64_t)x - m->offset;
+    const int64_t yo = (int64_t)y - m->offset;
+    if (rm_abs64(xo) < X_MIN) {
+        return 0;
+    }
+    rm_learn_t *l = &m->learn;
+    if (l->n >= WINDOW) {
+        l->sxy /= 2;
+        l->sxx /= 2;
+        l->syy /= 2;
+        l->n = WINDOW / 2U;
+    }
+    /* |xo|, |yo| < 2^23: products >> 20 < 2^26, 32 of them < 2^31 */
+    l->sxy = rm_sat32((int64_t)l->sxy + rm_shr_round64(xo * yo, PROD_SHIFT));
+    l->sxx = rm_sat32((int64_t)l->sxx + rm_shr_round64(xo * xo, PROD_SHIFT));
+    l->syy = rm_sat32((int64_t)l->syy + rm_shr_round64(yo * yo, PROD_SHIFT));
+    l->n++;
+    int32_t g = 0;
+    l->gain = RM_GAIN_ONE;
+    if (l->sxx < SPAN_MIN || rm_div_round((int64_t)l->sxy * RM_GAIN_ONE, l->sxx, 1, &g) < 0) {
+        return 0;
+    }
+    /* least squares: the residual sum is syy - g sxy */
+    const int64_t resid = (int64_t)l->syy - rm_shr_round64((int64_t)g * l->sxy, RM_GAIN_FRAC_BITS);
+    if (resid * FIT_RATIO <= (int64_t)l->syy) {
+        l->gain = rm_clamp32(g, RM_GAIN_ONE / 2, 2 * RM_GAIN_ONE);
+    }
+    return 0;
+}
