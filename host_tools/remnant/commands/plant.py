@@ -48,7 +48,8 @@ def add_arguments(p):
                    help="per-channel offset +- s, 0..1 FS (0)")
     p.add_argument("--noise", type=float_in(0.0, 1.0), default=1e-4, help="sensor noise sigma (FS, 1e-4)")
     p.add_argument("--coupling", type=float_in(0.0, 1.0, hi_open=True), default=0.0,
-                   help="neighbour coupling fraction, 0 <= c < 1 (0)")
+                   help="neighbour coupling: fraction of each 4-neighbour's drive voltage a channel sees, "
+                        "0 <= c < 1 (0); > 0: the ramps couple as they overlap in time (docs/plant.md)")
     p.add_argument("--interface-depth", type=int_in(0, 1000), default=6,
                    help="random initial interface depth (0: start at negative saturation)")
     p.add_argument("--seed", type=int_in(0, 2**32 - 1), default=1)
