@@ -196,7 +196,8 @@ void bind_laws(nb::module_ &m) {
         .def_prop_ro("bracket", [](const Law &l) { return nb::make_tuple(l.bracket_lo(), l.bracket_hi()); })
         .def_prop_ro("best_amplitude", &Law::best_amplitude)
         .def_prop_ro("best_error", &Law::best_error)
-        .def_prop_ro("clamps", &Law::clamps);
+        .def_prop_ro("clamps", &Law::clamps)
+        .def_prop_ro("learned_gain", &Law::learned_gain);
 
     nb::class_<RunResult>(m, "RunResult", "History and outcome of one run (one entry per measurement)")
         .def_prop_ro("A", [](const RunResult &r) { return to_numpy(r.A); }, nb::rv_policy::move)

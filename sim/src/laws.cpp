@@ -82,7 +82,7 @@ Decision Law::start(double y_d) {
     if (cfg_.reset_sign != 0) {
         side_ = cfg_.reset_sign;
     } else if (model_ != nullptr) {
-        side_ = (y_d >= model_->rho(0.0, -1)) ? -1 : +1;
+        side_ = (y_d >= l_gain_ * model_->rho(0.0, -1)) ? -1 : +1;
     }
     dir_ = -static_cast<double>(side_);
     // Domain of the amplitude on this side: [0, a_max] or [-a_max, 0].
@@ -96,7 +96,7 @@ Decision Law::start(double y_d) {
     k_ = 1;
 
     if (cfg_.kind == LawKind::SAFE_SECANT) {
-        const double a = model_->rho_inv(y_d, side_);
+        const double a = model_->rho_inv(y_d / l_gain_, side_);
         if (!finite(a)) return stop(StopReason::FAULT, Fault::NOT_FINITE, nan);
         a_ = std::clamp(a, lo_, hi_);
     } else {
@@ -121,6 +121,7 @@ Decision Law::update(double y) {
     if (!finite(y)) return stop(StopReason::FAULT, Fault::BAD_MEASUREMENT, nan);
     clamped_ = false;
     y_last_ = y;
+    if (state_ != LawState::HOLD) learn(a_, y);  // a pulse's reading: a point on the curve
     const double e = y - y_d_;
     ++n_meas_;
     ++n_engaged_;
@@ -147,7 +148,7 @@ Decision Law::update_paper(double y, double e) {
         next = a_ - cfg_.lambda * e;
         break;
     case LawKind::NEWTON: {
-        const double s = model_->drho(a_, side_);
+        const double s = l_gain_ * model_->drho(a_, side_);
         if (!(s > cfg_.slope_min)) return stop(StopReason::FAULT, Fault::SLOPE_NOT_POSITIVE, e);
         next = a_ - e / s;
         break;
@@ -243,7 +244,7 @@ Decision Law::safe_step(double e) {
     if (lo_ok > hi_ok) {
         if (flipped_) return stop(StopReason::UNREACHABLE, Fault::NONE, e);
         flip_side();
-        const double a = model_->rho_inv(y_d_, side_);
+        const double a = model_->rho_inv(y_d_ / l_gain_, side_);
         if (!finite(a)) return stop(StopReason::FAULT, Fault::NOT_FINITE, e);
         a_ = std::clamp(a, lo_, hi_);
         ++k_;
@@ -265,7 +266,7 @@ Decision Law::safe_step(double e) {
         }
     }
     if (step == StepKind::BISECTION && cfg_.fallback == 0) {
-        const double s = model_->drho(a_, side_);
+        const double s = l_gain_ * model_->drho(a_, side_);
         if (s > cfg_.slope_min) {
             const double c = a_ - e / s;
             if (in(c)) {
@@ -316,8 +317,9 @@ Decision Law::reengage(double e_est) {
     best_a_ = a_;
     best_e_ = std::fabs(e_est);
     y_last_ = y_d_ + e_est;
+    learn(a_, y_last_);  // the held point, its averaged reading (as the firmware's update)
     double w = cfg_.a_max / 16.0;
-    const double s = model_->drho(a_, side_);
+    const double s = l_gain_ * model_->drho(a_, side_);
     if (s > cfg_.slope_min) w = std::min(cfg_.a_max, 4.0 * std::fabs(e_est) / s);
     w = std::max(w, 8.0 * cfg_.a_resolution);
     const double dlo = side_ < 0 ? 0.0 : -cfg_.a_max, dhi = side_ < 0 ? cfg_.a_max : 0.0;
@@ -331,6 +333,28 @@ Decision Law::reengage(double e_est) {
         return decide(Action::MEASURE, StepKind::HOLD, e_est);
     }
     return update_safe(y_last_, e_est);
+}
+
+// The learned gain (firmware/core/include/remnant/learn.h): y = g x over the pulses' points,
+// x the model's rho; used while it explains them.
+void Law::learn(double A, double y) {
+    if (model_ == nullptr) return;
+    const double x = model_->rho(A, side_);
+    if (!finite(x) || std::fabs(x) < 1.0 / 16.0) return;
+    if (l_n_ >= 32) {
+        l_sxy_ *= 0.5;
+        l_sxx_ *= 0.5;
+        l_syy_ *= 0.5;
+        l_n_ = 16;
+    }
+    l_sxy_ += x * y;
+    l_sxx_ += x * x;
+    l_syy_ += y * y;
+    ++l_n_;
+    l_gain_ = 1.0;
+    if (l_sxx_ < 1.0 / 256.0) return;
+    const double g = l_sxy_ / l_sxx_;
+    if ((l_syy_ - g * l_sxy_) * 1000.0 <= l_syy_) l_gain_ = std::clamp(g, 0.5, 2.0);
 }
 
 // ---- run ------------------------------------------------------------------------------------

@@ -322,3 +322,22 @@ def test_analytic_model():
     assert len(q.reachable_levels()) == 9
     with pytest.raises(ValueError):
         s.AnalyticModel(A_MAX, 0.0, 1.0, shape="cubic")
+
+
+def test_learned_gain_carries_to_the_next_target():
+    """A plant 0.8 x the model: the first target teaches the law the gain (learn.h, the
+    firmware's), the next targets land with their first pulse; a fresh law starts at gain 1."""
+    m = s.AnalyticModel(A_MAX, -1.0, 2.0, shape="tanh", curvature=1.5)
+    law = s.Law(cfg("SAFE_SECANT"), m)
+    pulses = []
+    for y_d in (0.3, -0.2, 0.5):
+        d = law.start(y_d)
+        n = 0
+        while d.action == s.Action.PULSE:
+            n += 1
+            d = law.update(0.8 * m.rho(d.amplitude, d.reset_sign))
+        assert d.stop_reason == s.StopReason.CONVERGED
+        pulses.append(n)
+    assert pulses[0] >= 2 and pulses[1:] == [1, 1]
+    assert law.learned_gain == pytest.approx(0.8, rel=1e-9)
+    assert s.Law(cfg("SAFE_SECANT"), m).learned_gain == 1.0

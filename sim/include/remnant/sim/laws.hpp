@@ -45,6 +45,8 @@
 // when the mean exceeds tol by more than 2 sigma / sqrt(n) (sigma = noise_floor / 3) or one
 // reading leaves reengage_band + 5 sigma; SAFE_SECANT then uses a local bracket around A.
 // All laws: amplitudes clamped to the side's domain (counted in clamps(), Decision::clamped).
+// Every pulse's reading teaches the law a gain of its model (learned_gain(), the firmware's
+// learn.h), kept across start(): rho, rho' and rho^-1 are the model's times that gain.
 //
 // Convergence test (all laws): |e_k| <= tol. Iterations are counted as MEASUREMENTS: the
 // number of pulses applied and measured, up to and including the first with |e| <= tol
@@ -175,6 +177,7 @@ public:
     double best_amplitude() const { return best_a_; }
     double best_error() const { return best_e_; }
     int clamps() const { return clamps_; }          // amplitudes clamped to the side's domain
+    double learned_gain() const { return l_gain_; } // learn.h: the model's rho, rho' times this
 
 private:
     Decision decide(Action action, StepKind step, double e);
@@ -185,6 +188,7 @@ private:
     Decision reengage(double e_est);
     Decision safe_step(double e);
     void flip_side();
+    void learn(double A, double y);
 
     LawConfig cfg_;
     const RemnantModel *model_;
@@ -203,6 +207,9 @@ private:
     double hold_sum_ = 0.0;
     int clamps_ = 0;
     int k_ = 0;                    // the law's k (pulses of this sequence)
+    // the learned gain (learn.h), kept across start(): one Law per channel learns its curve
+    double l_sxy_ = 0.0, l_sxx_ = 0.0, l_syy_ = 0.0, l_gain_ = 1.0;
+    int l_n_ = 0;
     bool clamped_ = false;
     double best_a_ = 0.0, best_e_ = std::numeric_limits<double>::infinity();
     int n_meas_ = 0;      // all measurements
