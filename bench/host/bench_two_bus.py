@@ -98,11 +98,7 @@ def main() -> int:
             errors = [v for v in out.values() if isinstance(v, BaseException)]
             if errors:
                 raise errors[0]
-            time.sleep(1.5)  # the last statuses through the bridges
-            for b in m.bridges():
-                b.stop()  # first: what they published is then all the monitor can receive
-            time.sleep(0.5)
-            snap = m.stop_monitor()
+            snap = m.stop_telemetry()  # the bridges first: then all they published has been sent
             published = sum(int(x) for b in m.bridges()
                             for x in re.findall(r"(\d+) LCM messages", b.output())[-1:])
         finally:
@@ -110,7 +106,7 @@ def main() -> int:
     t0 = min(v[0] for v in out.values())
     t1 = max(v[1] for v in out.values())
     per = {b: 1e3 * (v[1] - v[0]) / args.iterations for b, v in out.items()}
-    received = sum(snap["messages"].values())
+    received = sum(v for k, v in snap["messages"].items() if k != "REMNANT_TRUTH")  # the plants publish that
     print(f"two buses x 4 nodes x 256 channels = {snap['channels']} channels, "
           f"{'unpaced (vcan)' if args.unpaced else 'paced 1/5 Mbit/s per bus'}: {args.iterations} iterations in "
           f"{t1 - t0:.2f} s = {1e3 * (t1 - t0) / args.iterations:.1f} ms per two-bus iteration until both buses' "

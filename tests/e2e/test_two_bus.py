@@ -5,7 +5,8 @@ across the mirror so the telemetry of both buses merges without a bus field), on
 ``remnant plant`` and one ``remnant telemetry`` bridge per bus. Both bridges publish into one
 LCM group; one ``remnant monitor`` listens there and records it (``--record``: lcm-logger drops
 under load, docs/telemetry.md), and the report is made from that one log. The mirror converges to one mirror-wide shape; the merged telemetry agrees
-with a QUERY of every channel on both buses.
+with a QUERY of every channel on both buses, and the plants' truth (REMNANT_TRUTH) with the
+measured remnant.
 
 :class:`TwoBusMirror` starts and stops the whole set-up; ``bench/host/bench_two_bus.py`` uses it.
 Run through the VM runner, which creates vcan0 and vcan1 (``VM_VCAN``, default vcan0,vcan1):
@@ -60,11 +61,13 @@ class TwoBusMirror:
         self.monitor = None
         try:
             for k, (bus, nodes) in enumerate(BUSES.items()):
+                # the plant publishes its truth (plant_truth_t) into the same LCM group
                 self.procs.append(h.start_plant(bus, self.tmp / f"plant-{bus}.log", nodes=nodes, channels=CHANNELS,
-                                                extra=["--seed", str(11 + k), *extra_plant]))
+                                                extra=["--seed", str(11 + k), "--lcm-url", URL, *extra_plant],
+                                                ready_timeout=180))  # 2 cores shared: slow starts
                 for n in nodes:
                     self.procs.append(h.start_node(bus, self.tmp / f"node{n}.log", node=n, channels=CHANNELS,
-                                                   amplifiers=amplifiers))
+                                                   amplifiers=amplifiers, ready_timeout=60))
             self.monitor = h.Proc("monitor", h.remnant_cmd() + [
                 "monitor", "--lcm-url", URL, "--refresh", "5", "--json", str(self.snapshot),
                 *(["--record", str(self.log)] if record else [])], self.tmp / "monitor.log")
@@ -82,8 +85,11 @@ class TwoBusMirror:
     def bridges(self) -> list[h.Proc]:
         return [p for p in self.procs if p.name.startswith("telemetry-")]
 
-    def stop_monitor(self) -> dict:
-        """SIGINT the monitor (it writes its snapshot and record and exits 0); the snapshot."""
+    def stop_telemetry(self) -> dict:
+        """SIGTERM the bridges (each publishes what it had received, exits 0), then SIGINT the
+        monitor (it takes what was sent, writes its snapshot and record, exits 0); the snapshot."""
+        for b in self.bridges():
+            assert b.stop(grace=60) == 0, b.output()[-2000:]
         self.monitor.p.send_signal(signal.SIGINT)
         assert self.monitor.p.wait(60) == 0, self.monitor.output()[-3000:]
         return json.loads(self.snapshot.read_text())
@@ -94,10 +100,10 @@ class TwoBusMirror:
 
 
 class PatientSupervisor(h.Supervisor):
-    """helpers.Supervisor with 5 s for an ack or a QUERY's statuses instead of 1 s: 8 nodes,
-    2 plants, 2 bridges and a monitor share the VM's CPU."""
+    """helpers.Supervisor with 20 s for an ack or a QUERY's statuses instead of 1 s: 8 nodes,
+    2 plants, 2 bridges and a monitor share the VM's CPU (and the host's 2 cores are shared)."""
 
-    def __init__(self, *a, answer_s: float = 5.0, **kw) -> None:
+    def __init__(self, *a, answer_s: float = 20.0, **kw) -> None:
         super().__init__(*a, **kw)
         self.c.timeout = answer_s
         query = self.c.query
@@ -149,10 +155,10 @@ def test_two_bus_mirror_converges_and_merges_into_one_monitor_and_report(tmp_pat
         t0 = time.monotonic()
         rows = converge_both(targets, timeout=240)
         elapsed = time.monotonic() - t0
-        time.sleep(1.0)  # the QUERY statuses through the bridges into monitor and logger
+        time.sleep(2.5)  # the plants' truth (published each second)
         for b in m.bridges():
             assert b.alive(), b.output()[-2000:]
-        snap = m.stop_monitor()
+        snap = m.stop_telemetry()
     finally:
         m.close()
     its = [r["iteration"] for rs in rows.values() for r in rs]
@@ -177,6 +183,11 @@ def test_two_bus_mirror_converges_and_merges_into_one_monitor_and_report(tmp_pat
             (ChannelState(r["state"]).name, StopReason(r["stop_reason"]).name, r["iteration"]), (key, w, r)
         assert w["error_fs"] == pytest.approx(r["error"], abs=REMNANT_SCALE), (key, w, r)
         assert w["target_fs"] == pytest.approx(targets[key[0]][key[1]], abs=REMNANT_SCALE), (key, w)
+    # both plants' truth arrived for every channel; the measured remnant is it plus sensor noise
+    # (the plant's default sigma 1e-4 FS: the median |difference| of a normal is 0.67 sigma)
+    diff = [abs(w["truth_fs"] - w["remnant_fs"]) for w in snap["rows"] if w["truth_fs"] is not None]
+    assert len(diff) == len(by_query), f"truth of {len(diff)} of {len(by_query)} channels"
+    assert np.median(diff) < 2e-4 and max(diff) < 1e-3, (np.median(diff), max(diff))
 
     # one report from the one log of both buses
     out = tmp_path / "report"
@@ -185,7 +196,7 @@ def test_two_bus_mirror_converges_and_merges_into_one_monitor_and_report(tmp_pat
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["channels"] == len(nodes) * CHANNELS and s["converged"] == len(nodes) * CHANNELS, s
-    assert s["nodes"] == nodes
+    assert s["nodes"] == nodes and s["true_abs_error_fs"]["n"] == len(nodes) * CHANNELS, s
     got = {(int(x["node"]), int(x["channel"])): x for x in csv.DictReader(open(out / "channels.csv"))}
     assert set(got) == set(by_query)
     assert all(int(got[k]["iteration"]) == by_query[k]["iteration"] for k in by_query)

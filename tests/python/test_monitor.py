@@ -204,7 +204,7 @@ def test_layout_map_puts_each_channel_at_its_position(run_log, tmp_path):
     (["--width", "10"], 2, "--width"),
     (["--log", "/nonexistent/run.lcmlog"], 1, "no such file"),
     (["--log", "/etc/hostname"], 1, "no LCM events"),
-    (["--lcm-url", "nonsense", "--once"], 2, "bad LCM URL"),
+    (["--lcm-url", "nonsense", "--once"], 2, "not an LCM URL"),
 ])
 def test_bad_inputs_are_one_line(argv, code, said):
     r = remnant("monitor", *argv, check=False)

@@ -188,7 +188,7 @@ def test_types_are_cached_by_schema_hash(monkeypatch, tmp_path):
 def test_cli_usage_errors():
     r = subprocess.run([sys.executable, "-m", "remnant", "telemetry", "--lcm-url", "nonsense"],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "bad LCM URL" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "not an LCM URL" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "remnant", "telemetry", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "REMNANT_CHANNEL" in r.stdout and "[V]" in r.stdout and ROUTE_FIX in r.stdout
 

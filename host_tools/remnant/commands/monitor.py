@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 
-from remnant.argtypes import float_in, input_file, int_in, output_file
+from remnant.argtypes import float_in, input_file, int_in, lcm_url, output_file
 from remnant.monitor.grid import add_grid_option, add_layout_option
 from remnant.telemetry.channels import ALL, DEFAULT_URL, ROUTE_FIX
 
@@ -29,7 +29,7 @@ subscribes with a queue of 10^6 messages and writes the same file format.
 
 
 def add_arguments(p):
-    p.add_argument("--lcm-url", default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
+    p.add_argument("--lcm-url", type=lcm_url, default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
                    help=f"LCM provider URL to listen on (default $LCM_DEFAULT_URL or {DEFAULT_URL})")
     p.add_argument("--log", type=input_file, metavar="FILE",
                    help="read this lcm-logger file instead of listening; prints the dashboard at its end")

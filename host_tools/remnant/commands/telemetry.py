@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 
-from remnant.argtypes import float_in, interface_name
+from remnant.argtypes import float_in, interface_name, lcm_url
 from remnant.telemetry.channels import DEFAULT_URL, ROUTE_FIX
 
 NAME = "telemetry"
@@ -31,7 +31,7 @@ Ctrl-C (or SIGTERM) stops the bridge.
 def add_arguments(p):
     p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"),
                    help="CAN FD interface to listen to (default $REMNANT_BUS or vcan0)")
-    p.add_argument("--lcm-url", default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
+    p.add_argument("--lcm-url", type=lcm_url, default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
                    help=f"LCM provider URL (default $LCM_DEFAULT_URL or {DEFAULT_URL}; "
                         "ttl=0: this host only)")
     p.add_argument("--bitrate", type=float_in(1e3, 1e6), default=1e6,
@@ -77,22 +77,34 @@ def run(args):
     print(f"remnant telemetry ready: {args.bus} -> {args.lcm_url} "
           "(REMNANT_CHANNEL, REMNANT_HEALTH, REMNANT_EVENT)", flush=True)
     end = None if args.duration is None else time.monotonic() + args.duration
+
+    def take(records) -> int:
+        nonlocal frames
+        for rec in records:
+            if len(rec) == CANFD_MTU:
+                can_id, n, flags, _, _, data = CANFD_FRAME.unpack(rec)
+                fd, brs = True, bool(flags & CANFD_BRS)
+            else:
+                can_id, n, data = CAN_FRAME.unpack(rec)
+                fd = brs = False
+            if can_id & (CAN_ERR_FLAG | CAN_EFF_FLAG):
+                continue
+            frames += 1
+            load.add(n, fd, brs)
+            bridge.feed(can_id, data[:n])
+        return len(records)
+
     try:
-        while not stop and (end is None or time.monotonic() < end):
-            for rec in recv_records(bus.socket, 0.2):
-                if len(rec) == CANFD_MTU:
-                    can_id, n, flags, _, _, data = CANFD_FRAME.unpack(rec)
-                    fd, brs = True, bool(flags & CANFD_BRS)
-                else:
-                    can_id, n, data = CAN_FRAME.unpack(rec)
-                    fd = brs = False
-                if can_id & (CAN_ERR_FLAG | CAN_EFF_FLAG):
-                    continue
-                frames += 1
-                load.add(n, fd, brs)
-                bridge.feed(can_id, data[:n])
-    except KeyboardInterrupt:
-        pass
+        try:
+            while not stop and (end is None or time.monotonic() < end):
+                take(recv_records(bus.socket, 0.2))
+        except KeyboardInterrupt:
+            pass
+        # frames received before the stop are still published (a loaded host lags behind)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        while take(recv_records(bus.socket, 0.0)):
+            pass
     finally:
         bus.shutdown()
     print(f"remnant telemetry: {frames} frames, {pub.sent} LCM messages", file=sys.stderr)

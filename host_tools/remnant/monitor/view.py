@@ -96,7 +96,8 @@ def summary(m: Mirror, source: str) -> Text:
     msgs = sum(m.counts.values())
     return Text(f"remnant monitor: {source} | {msgs} messages | {len(m.channels)} channels on "
                 f"{len(m.nodes())} nodes | states: {states} | stopped: {stops}"
-                + (f" | {m.undecodable} undecodable" if m.undecodable else ""))
+                + (f" | {m.undecodable} undecodable" if m.undecodable else "")
+                + (" | nothing heard: is `remnant telemetry` publishing on this URL?" if not msgs else ""))
 
 
 def convergence(m: Mirror, width: int = 60) -> Panel:
