@@ -55,7 +55,12 @@ typedef struct harness {
     unsigned npend;
     int auto_plant;
     unsigned lost_pending; /* measured segments the list had no room for */
+    uint32_t fresh;        /* the harness's freshness counter for the secured frames it signs */
 } harness_t;
+
+/* the key of a node set up with it (config byte 0, bit 6) */
+static const uint8_t FUZZ_KEY[16] = {0x2b, 0x7e, 0x15, 0x16, 0x28, 0xae, 0xd2, 0xa6,
+                                     0xab, 0xf7, 0x15, 0x88, 0x09, 0xcf, 0x4f, 0x3c};
 
 static harness_t H;
 static int trace; /* FUZZ_GLUE_TRACE set: every record and frame on stderr (reproducers) */
@@ -134,6 +139,45 @@ static void deliver_acked(harness_t *h, uint32_t base, const uint8_t *d, uint8_t
         fc_fail("%s: %u CommandAck(s) (last seq %u) for seq %u", what, h->fc.acks - acks,
                 h->fc.last_ack_seq, seq);
     }
+}
+
+/* The Mac field of a secured frame: the first 4 bytes of the CMAC over the identifier and the
+ * frame packed with Mac = 0 (schema), as its little-endian u32. */
+static uint32_t fuzz_mac(uint32_t id, const uint8_t *d, uint8_t len)
+{
+    rm_cmac_key_t k;
+    uint8_t msg[2 + RM_CAN_MAX_DLEN], tag[16];
+    rm_cmac_init(&k, FUZZ_KEY);
+    msg[0] = (uint8_t)id;
+    msg[1] = (uint8_t)(id >> 8);
+    memcpy(&msg[2], d, len);
+    rm_cmac(&k, msg, 2U + (size_t)len, tag);
+    return (uint32_t)tag[0] | ((uint32_t)tag[1] << 8) | ((uint32_t)tag[2] << 16) | ((uint32_t)tag[3] << 24);
+}
+
+/* A secured frame from fuzz bytes d (len bytes): with sign, Freshness and Mac made valid with the
+ * harness key (the node executes it when it has that key), else sent as the fuzzer wrote it. */
+static void deliver_secured(harness_t *h, uint32_t base, uint8_t *d, uint8_t len, int sign, const char *what)
+{
+    const uint32_t id = rm_can_id(base, h->fc.node);
+    if (sign && base == RM_WIRE_SECURED_COMMAND_BASE) {
+        rm_wire_secured_command_t m;
+        (void)rm_wire_secured_command_unpack(&m, d, len);
+        m.freshness = ++h->fresh;
+        m.mac = 0;
+        (void)rm_wire_secured_command_pack(d, len, &m);
+        m.mac = fuzz_mac(id, d, len);
+        (void)rm_wire_secured_command_pack(d, len, &m);
+    } else if (sign) {
+        rm_wire_secured_targets_t m;
+        (void)rm_wire_secured_targets_unpack(&m, d, len);
+        m.freshness = ++h->fresh;
+        m.mac = 0;
+        (void)rm_wire_secured_targets_pack(d, len, &m);
+        m.mac = fuzz_mac(id, d, len);
+        (void)rm_wire_secured_targets_pack(d, len, &m);
+    }
+    deliver_acked(h, base, d, len, base == RM_WIRE_SECURED_COMMAND_BASE ? d[1] : d[0], what);
 }
 
 /* The plant's answer for one measured channel: a remnant that moves with the channel's last
@@ -218,6 +262,7 @@ static void setup(harness_t *h, input_t *in)
 
     slew = (uint16_t)(1U + (slew - 1U) % RM_SLEW_LIMIT); /* within the build's hard limit */
     h->now = (c[0] & 0x80U) ? 0xFFFF0000U : 1000U;
+    h->fresh = 0;
     if (rm_table_build_uniform(h->blob, sizeof h->blob, a_max_v * RM_VOLT_ONE, &h->table) != 0) {
         fc_fail("harness: uniform table for %d V refused", a_max_v);
     }
@@ -230,6 +275,9 @@ static void setup(harness_t *h, input_t *in)
         fc_fail("harness: init refused (channels %u, n_amp %u, slew %u)", channels, n_amp, slew);
     }
     fc_init(&h->fc, node, channels, h->core.a_max);
+    if (c[0] & 0x40U) {
+        rm_can_set_key(&h->glue, FUZZ_KEY); /* moving commands only when secured */
+    }
     h->npend = 0;
     h->auto_plant = 0;
     h->lost_pending = 0;
@@ -274,7 +322,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const uint8_t dt = take(&in);
         h->now += (uint32_t)dt * dt * 16U;
         memset(d, 0, sizeof d);
-        switch (op % 8U) {
+        switch (op % 10U) {
         case 0:
             take_n(&in, d, RM_WIRE_NODE_COMMAND_LENGTH);
             deliver_acked(h, RM_WIRE_NODE_COMMAND_BASE, d, RM_WIRE_NODE_COMMAND_LENGTH, d[1],
@@ -308,6 +356,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             (void)drain(h, "shutdown");
             break;
         case 6: run_for(h, (uint32_t)take16(&in) * 1024U); break;
+        case 8: {
+            const int sign = take(&in) & 1U;
+            take_n(&in, d, RM_WIRE_SECURED_COMMAND_LENGTH);
+            deliver_secured(h, RM_WIRE_SECURED_COMMAND_BASE, d, RM_WIRE_SECURED_COMMAND_LENGTH, sign,
+                            h->fc.shutdown ? "SecuredCommand after shutdown" : "SecuredCommand");
+            break;
+        }
+        case 9: {
+            const int sign = take(&in) & 1U;
+            take_n(&in, d, RM_WIRE_SECURED_TARGETS_LENGTH);
+            deliver_secured(h, RM_WIRE_SECURED_TARGETS_BASE, d, RM_WIRE_SECURED_TARGETS_LENGTH, sign,
+                            h->fc.shutdown ? "SecuredTargets after shutdown" : "SecuredTargets");
+            break;
+        }
         default: h->auto_plant = !h->auto_plant; break;
         }
         if (h->auto_plant && h->npend > 0U) {

@@ -25,11 +25,11 @@ HERE = Path(__file__).resolve().parent
 NODE = 3
 
 # fuzz_glue record ops (fuzz_glue.c)
-OP_COMMAND, OP_TARGETS, OP_MEAS, OP_PLANT, OP_RAW, OP_SHUTDOWN, OP_PAUSE, OP_AUTO = range(8)
+OP_COMMAND, OP_TARGETS, OP_MEAS, OP_PLANT, OP_RAW, OP_SHUTDOWN, OP_PAUSE, OP_AUTO, OP_SECURED_COMMAND, OP_SECURED_TARGETS = range(10)
 
 
-def config(node=NODE, channels=8, n_amp=2, slew=400, a_max_v=400, wrap=False) -> bytes:
-    return bytes([node | (0x80 if wrap else 0), channels - 1, n_amp - 1]) + struct.pack(
+def config(node=NODE, channels=8, n_amp=2, slew=400, a_max_v=400, wrap=False, key=False) -> bytes:
+    return bytes([node | (0x80 if wrap else 0) | (0x40 if key else 0), channels - 1, n_amp - 1]) + struct.pack(
         "<HH", slew, a_max_v - 1)
 
 
@@ -83,8 +83,16 @@ def glue_seeds() -> dict[str, bytes]:
                  + rec(OP_RAW, struct.pack("<HB", 0x021, 12) + bytes(12))
                  + command(0, 1) + command(64, 2) + command(O.START, 3, first=1, count=1)
                  + targets(4, [(5, 0)]) + rec(OP_SHUTDOWN))
+    # a node with the harness key: plain START refused, signed targets and START (the harness
+    # signs records with sign byte 1), an unsigned forgery, then the run
+    sec_targets = fast("SecuredTargets").pack({"Seq": 2, "Count": 4}, [(c, int(0.1 * fs * c)) for c in range(4)])
+    sec_start = fast("SecuredCommand").pack({"Opcode": int(O.START), "Seq": 3})
+    secured = (config(channels=4, n_amp=2, key=True) + rec(OP_AUTO) + command(O.START, 1)
+               + rec(OP_SECURED_TARGETS, b"\x01" + sec_targets) + rec(OP_SECURED_COMMAND, b"\x01" + sec_start)
+               + rec(OP_SECURED_COMMAND, b"\x00" + sec_start) + pause(200_000) + command(O.QUERY, 4)
+               + rec(OP_SHUTDOWN) + pause(100_000))
     return {"run_auto_plant": run, "start_after_shutdown": start_after_shutdown, "params": params,
-            "plant_manual": plant, "malformed": malformed}
+            "plant_manual": plant, "malformed": malformed, "secured": secured}
 
 
 def table_seeds() -> dict[str, bytes]:
