@@ -354,7 +354,7 @@ void Law::learn(double A, double y) {
     l_gain_ = 1.0;
     if (l_sxx_ < 1.0 / 256.0) return;
     const double g = l_sxy_ / l_sxx_;
-    if ((l_syy_ - g * l_sxy_) * 1000.0 <= l_syy_) l_gain_ = std::clamp(g, 0.5, 2.0);
+    if (g >= 0.5 && g <= 2.0 && (l_syy_ - g * l_sxy_) * 1000.0 <= l_syy_) l_gain_ = g;
 }
 
 // ---- run ------------------------------------------------------------------------------------

@@ -2,10 +2,10 @@
 #include "remnant/learn.h"
 #include "remnant/model.h"
 
-#define PROD_SHIFT 20U        /* Q11.20 products -> Q.20 in the sums */
+#define PROD_SHIFT 12U        /* Q11.20 products -> Q.28 in the sums */
 #define WINDOW 32U            /* at this many points the sums are halved */
 #define X_MIN (RM_Y_ONE / 16) /* |x - o| below this: no gain information */
-#define SPAN_MIN ((int32_t)1 << (2 * RM_Y_FRAC_BITS - PROD_SHIFT - 8)) /* sum (x - o)^2 >= 1/256 */
+#define SPAN_MIN ((int64_t)1 << (2 * RM_Y_FRAC_BITS - PROD_SHIFT - 8)) /* sum (x - o)^2 >= 1/256 */
 #define FIT_RATIO 1000        /* residuals <= sum (y - o)^2 / FIT_RATIO: the gain explains them */
 
 void rm_learn_reset(rm_learn_t *l)
@@ -44,20 +44,22 @@ int rm_learn_observe(struct rm_model *m, int32_t A, int reset_sign, int32_t y)
         l->syy /= 2;
         l->n = WINDOW / 2U;
     }
-    /* |xo|, |yo| < 2^23: products >> 20 < 2^26, 32 of them < 2^31 */
-    l->sxy = rm_sat32((int64_t)l->sxy + rm_shr_round64(xo * yo, PROD_SHIFT));
-    l->sxx = rm_sat32((int64_t)l->sxx + rm_shr_round64(xo * xo, PROD_SHIFT));
-    l->syy = rm_sat32((int64_t)l->syy + rm_shr_round64(yo * yo, PROD_SHIFT));
+    /* |xo|, |yo| < 2^23: products >> 12 < 2^34, 32 of them < 2^39 */
+    l->sxy += rm_shr_round64(xo * yo, PROD_SHIFT);
+    l->sxx += rm_shr_round64(xo * xo, PROD_SHIFT);
+    l->syy += rm_shr_round64(yo * yo, PROD_SHIFT);
     l->n++;
     int32_t g = 0;
     l->gain = RM_GAIN_ONE;
-    if (l->sxx < SPAN_MIN || rm_div_round((int64_t)l->sxy * RM_GAIN_ONE, l->sxx, 1, &g) < 0) {
+    /* sxy * 2^16 < 2^55 */
+    if (l->sxx < SPAN_MIN || rm_div_round(l->sxy * RM_GAIN_ONE, l->sxx, 1, &g) < 0 || g < RM_GAIN_ONE / 2 ||
+        g > 2 * RM_GAIN_ONE) {
         return 0;
     }
-    /* least squares: the residual sum is syy - g sxy */
-    const int64_t resid = (int64_t)l->syy - rm_shr_round64((int64_t)g * l->sxy, RM_GAIN_FRAC_BITS);
-    if (resid * FIT_RATIO <= (int64_t)l->syy) {
-        l->gain = rm_clamp32(g, RM_GAIN_ONE / 2, 2 * RM_GAIN_ONE);
+    /* least squares: the residual sum is syy - g sxy (g <= 2^17: the product < 2^56) */
+    const int64_t resid = l->syy - rm_shr_round64((int64_t)g * l->sxy, RM_GAIN_FRAC_BITS);
+    if (resid <= l->syy / FIT_RATIO) {
+        l->gain = g;
     }
     return 0;
 }

@@ -75,9 +75,10 @@ static void test_uninformative_bounded_and_bad_input(void **st)
     assert_int_equal(rm_learn_observe(&m, a0, -1, plant_y(&plant, 1.5, a0)), 0);
     assert_int_equal(m.learn.n, 0);
     assert_int_equal(m.learn.gain, RM_GAIN_ONE);
-    /* a plant 3 x the model: the gain stops at 2 */
+    /* a plant 3 x the model: beyond [1/2, 2], not used */
     assert_int_equal(rm_learn_observe(&m, RM_VOLTS(380), -1, plant_y(&plant, 3.0, RM_VOLTS(380))), 0);
-    assert_int_equal(m.learn.gain, 2 * RM_GAIN_ONE);
+    assert_int_equal(m.learn.n, 1);
+    assert_int_equal(m.learn.gain, RM_GAIN_ONE);
     const rm_learn_t before = m.learn;
     assert_int_equal(rm_learn_observe(NULL, 0, -1, 0), -RM_ERR_INVALID_ARGUMENT);
     assert_int_equal(rm_learn_observe(&m, RM_VOLTS(100), -1, RM_Y_WIRE_MAX + 1), -RM_ERR_INVALID_ARGUMENT);

@@ -11,7 +11,7 @@
  * (y - o)^2): a density of another shape than the model's is not a gain, and a gain fitted to
  * it misleads Newton's slope (measured: bench/firmware/learn). Points with |x - o| < 1/16 FS say
  * little about a gain and are left out; g is used once sum (x - o)^2 >= 1/256 and stays within
- * [1/2, 2]. rm_model_init clears it. */
+ * [1/2, 2] (a fit outside is not used). rm_model_init clears it. */
 #ifndef REMNANT_LEARN_H
 #define REMNANT_LEARN_H
 
@@ -21,11 +21,11 @@
 extern "C" {
 #endif
 
-/* Learned state (inside rm_model_t): 17 bytes. */
+/* Learned state (inside rm_model_t): 32 bytes. */
 typedef struct rm_learn {
-    int32_t sxy;  /* sum of (x - o)(y - o), Q11.20^2 >> 20 (Q.20: < 2^27 for 32 points) */
-    int32_t sxx;  /* sum of (x - o)^2, same format */
-    int32_t syy;  /* sum of (y - o)^2, same format */
+    int64_t sxy;  /* sum of (x - o)(y - o), Q11.20^2 >> 12 (Q.28: < 2^38 for 32 points) */
+    int64_t sxx;  /* sum of (x - o)^2, same format */
+    int64_t syy;  /* sum of (y - o)^2, same format */
     int32_t gain; /* learned gain, Q16.16 (RM_GAIN_ONE unless the fit holds) */
     uint8_t n;    /* points in the sums */
 } rm_learn_t;
