@@ -19,6 +19,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "e2e"))
@@ -71,6 +72,12 @@ def run_bus(bus_name: str, nodes, iterations: int, t_start: threading.Barrier, o
         bus.shutdown()
 
 
+def udp_rcvbuf_errors() -> int:
+    """The kernel's count of UDP datagrams dropped for a full receive buffer (/proc/net/snmp)."""
+    rows = [ln.split() for ln in Path("/proc/net/snmp").read_text().splitlines() if ln.startswith("Udp:")]
+    return int(rows[1][rows[0].index("RcvbufErrors")])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=10, help="iterations per channel (10)")
@@ -81,6 +88,7 @@ def main() -> int:
         if not Path(f"/sys/class/net/{bus}").exists():
             print(f"{bus} missing: run through tests/e2e/vm/run (VM_VCAN=vcan0,vcan1)", file=sys.stderr)
             return 1
+    kernel0 = udp_rcvbuf_errors()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         plant_extra = ["--unpaced"] if args.unpaced else []
@@ -103,6 +111,7 @@ def main() -> int:
                             for x in re.findall(r"(\d+) LCM messages", b.output())[-1:])
         finally:
             m.close()
+    kernel_lost = udp_rcvbuf_errors() - kernel0
     t0 = min(v[0] for v in out.values())
     t1 = max(v[1] for v in out.values())
     per = {b: 1e3 * (v[1] - v[0]) / args.iterations for b, v in out.items()}
@@ -112,9 +121,13 @@ def main() -> int:
           f"{t1 - t0:.2f} s = {1e3 * (t1 - t0) / args.iterations:.1f} ms per two-bus iteration until both buses' "
           f"idle heartbeat (per bus: " + ", ".join(f"{b} {v:.1f} ms" for b, v in per.items()) + "); "
           f"telemetry: {published} LCM messages published by the 2 bridges, {received} received by the monitor "
-          f"({published - received} lost), {snap['undecodable']} undecodable; states {snap['states']}")
+          f"({published - received} lost; UDP receive-buffer drops counted by the kernel: {kernel_lost}, "
+          f"rmem_default {Path('/proc/sys/net/core/rmem_default').read_text().strip()} B), "
+          f"{snap['undecodable']} undecodable; states {snap['states']}, stopped {snap['stopped']}"
+          + (f", fault causes {dict(Counter(f['cause'] or 'not reported' for f in snap['faults']))}"
+             if snap["faults"] else ""))
     print(json.dumps({"per_iteration_ms": 1e3 * (t1 - t0) / args.iterations, "per_bus_ms": per,
-                      "published": published, "received": received}))
+                      "published": published, "received": received, "kernel_rcvbuf_drops": kernel_lost}))
     return 0
 
 

@@ -55,10 +55,11 @@ JOB=cmd.sh
 [ "$MODE" = agent ] && JOB=agent
 [ -f "$R$STATE/$JOB" ] || die "$STATE/$JOB not visible in the guest"
 echo canvm > /proc/sys/kernel/hostname
-# LCM's advice for UDP multicast: socket receive buffers of 8 MiB (the default 208 KiB lost
-# lcm-logger messages in a burst of a few dozen; a 2048-channel iteration is ~2000 messages).
-echo 8388608 > /proc/sys/net/core/rmem_max
-echo 8388608 > /proc/sys/net/core/rmem_default
+# LCM's advice for UDP multicast: large socket receive buffers. 32 MiB: a small datagram on lo
+# takes ~1-2 KiB of buffer, and a starved subscriber may face a backlog of tens of thousands of
+# messages (two buses of 1024 channels: ~4000 messages per iteration).
+echo 33554432 > /proc/sys/net/core/rmem_max
+echo 33554432 > /proc/sys/net/core/rmem_default
 # One "ip -batch" for all of it: lo up with multicast and a multicast route (LCM, UDP
 # multicast on loopback), then each vcan: CAN FD (mtu 72), txqueuelen 1000, up.
 IPCMDS="link set lo up multicast on
