@@ -23,7 +23,6 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "e2e"))
-import helpers as h  # noqa: E402
 from test_two_bus import BUSES, TwoBusMirror  # noqa: E402
 
 from remnant.can.bus import open_bus  # noqa: E402

@@ -12,7 +12,7 @@ import can
 import numpy as np
 import pytest
 
-from test_monitor import CAP, FAULTY, final_by_channel, synthetic_run, write_log
+from test_monitor import CAP, final_by_channel, synthetic_run, write_log
 from remnant.can.codec import protocol
 from remnant.report.plots import error_matrix
 from remnant.telemetry.channels import CHANNEL_TELEMETRY
@@ -73,7 +73,7 @@ def test_summary_counts_and_title(report):
     finals = [abs(m.error) for m in last.values() if not math.isnan(m.error)]
     assert s["final_abs_error_fs"]["median"] == pytest.approx(float(np.median(finals)))
     assert s["true_abs_error_fs"]["n"] == 4
-    assert f"converged" in r.stdout and f"{conv} of {len(last)}" in r.stdout
+    assert "converged" in r.stdout and f"{conv} of {len(last)}" in r.stdout
 
 
 def test_error_aggregate_carries_a_stopped_channel_forward():
