@@ -254,11 +254,12 @@ static int measurement(rm_can_glue_t *g, rm_core_t *core, uint32_t now, uint8_t 
     if (g->shutting_down) {
         return -RM_CAN_ERR_UNEXPECTED_MEASUREMENT; /* a HOLD channel would re-engage: drive again */
     }
-    if (g->meas_seq[s->channel] != (uint16_t)(RM_CAN_MEAS_ASKED | seq)) {
+    const uint32_t bit = (uint32_t)1U << (s->channel & 31U);
+    if ((g->meas_asked[s->channel >> 5] & bit) == 0U || g->meas_seq[s->channel] != seq) {
         g->count.rx_stale++; /* forged, late or duplicated: not the answer to the last request */
         return -RM_CAN_ERR_STALE_MEASUREMENT;
     }
-    g->meas_seq[s->channel] = 0; /* answered: a second copy is stale */
+    g->meas_asked[s->channel >> 5] &= ~bit; /* answered: a second copy is stale */
     const int r = rm_core_on_measurement(core, now, s->channel, s->remnant);
     if (r == -RM_ERR_STATE) {
         g->count.rx_unexpected++;

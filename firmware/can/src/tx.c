@@ -292,7 +292,13 @@ static int build_drive(rm_can_glue_t *g, rm_core_t *core, uint32_t now, rm_can_f
         d.slot[n].voltage = rm_afrac_from_volt(v, a_max);
         g->v_last[s->channel] = v;
         /* the answer must carry this frame's Seq (rx.c); a new request replaces an older one */
-        g->meas_seq[s->channel] = s->measure != 0U ? (uint16_t)(RM_CAN_MEAS_ASKED | g->drive_seq) : 0U;
+        const uint32_t bit = (uint32_t)1U << (s->channel & 31U);
+        g->meas_seq[s->channel] = g->drive_seq;
+        if (s->measure != 0U) {
+            g->meas_asked[s->channel >> 5] |= bit;
+        } else {
+            g->meas_asked[s->channel >> 5] &= ~bit;
+        }
         n++;
     }
     remove_taken(g, pick, np);

@@ -112,7 +112,6 @@ enum {
     RM_CAN_MSG_HEARTBEAT,
     RM_CAN_MSGS
 };
-#define RM_CAN_MEAS_ASKED 0x100U /* meas_seq: a measurement is awaited */
 #ifndef RM_CAN_DUPLICATE_HOLD_US
 #define RM_CAN_DUPLICATE_HOLD_US 3000000U /* refuse to drive this long after a duplicate's heartbeat */
 #endif
@@ -139,7 +138,7 @@ typedef struct rm_can_hold {
     uint8_t on;
 } rm_can_hold_t;
 
-/* The glue's state: the caller owns it (static storage: ~3.5 kB + 4 bytes per channel);
+/* The glue's state: the caller owns it (static storage: ~3.8 kB + 5 bytes per channel);
  * read it only through the functions below, its layout may change. */
 typedef struct rm_can_glue {
     uint8_t node;
@@ -163,8 +162,9 @@ typedef struct rm_can_glue {
     uint8_t prefer_status;        /* fairness between drive and status frames */
     uint8_t shutting_down;
     int32_t v_last[RM_MAX_CHANNELS]; /* last voltage sent to each channel, Q20.11 */
-    uint16_t meas_seq[RM_MAX_CHANNELS]; /* RM_CAN_MEAS_ASKED | Seq of the drive frame that carried the
-                                         * channel's measured segment, 0 when none is awaited */
+    uint8_t meas_seq[RM_MAX_CHANNELS];  /* Seq of the drive frame that carried the channel's
+                                         * measured segment (valid while its meas_asked bit is set) */
+    uint32_t meas_asked[(RM_MAX_CHANNELS + 31) / 32]; /* a measurement is awaited, per channel */
     uint32_t faults_seen;         /* rm_core_faults().count already reported */
     uint32_t dup_seen;            /* last heartbeat with our identifier from another sender */
     uint8_t dup_on;               /* dup_seen is valid */
