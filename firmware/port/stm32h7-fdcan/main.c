@@ -53,7 +53,7 @@ static int load_table(void)
 static int start(void)
 {
     rm_core_config_t cfg;
-    uint32_t ids[4];
+    uint32_t ids[RM_CAN_RX_IDS];
     int r = load_table();
     if (r != 0) {
         return r;
