@@ -9,6 +9,15 @@ opened (CAN FD, a large receive buffer) with two ancillary fields: the kernel re
 because this socket's receive queue was full). python-can's own ``recv`` does not ask for
 SO_RXQ_OVFL, so the logger builds the :class:`can.Message` itself. The summary compares the
 frames written with the kernel's drop counter and the interface's counters.
+
+The bus going down and up (``ip link set vcan0 down``): the logger says so in one line each
+way, keeps its file open and records the gap as two error frames, the one kind of event every
+python-can writer keeps and reads back: the first when the interface went down, the second when
+it is back, timestamped with the host's clock, so the gap is the span between the two. The
+frames carry SocketCAN's error classes (``CAN_ERR_BUSOFF`` 0x040 at the start,
+``CAN_ERR_RESTARTED`` 0x100 at the end, 8 data bytes of 0), which only .blf keeps (python-can's
+.asc writes a bare ``ErrorFrame``, its candump .log a bus error); .asc and .blf also get a
+comment line ("remnant log: bus vcan0 down (...)", "... back up after 1.0 s"). Then it records on.
 """
 from __future__ import annotations
 
@@ -21,19 +30,23 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from remnant.can.bus import (CAN_EFF_FLAG, CAN_ERR_FLAG, CAN_RTR_FLAG, CANFD_BRS, CANFD_ESI, CANFD_MTU,
-                             SO_RXQ_OVFL, interface_stats, open_bus)
+                             SO_RXQ_OVFL, BusGap, interface_stats, is_bus_down, open_bus)
 
 _TS = struct.Struct("@qq")  # struct timespec on 64-bit Linux
 _U32 = struct.Struct("@I")
 _ANC = socket.CMSG_SPACE(_TS.size) + socket.CMSG_SPACE(_U32.size)
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+CAN_ERR_BUSOFF = 0x040  # include/uapi/linux/can/error.h: the gap's start ...
+CAN_ERR_RESTARTED = 0x100  # ... and its end
 
 
 @dataclass
 class LogStats:
     frames: int = 0
     fd_frames: int = 0
-    error_frames: int = 0
+    error_frames: int = 0  # received and written (the gap markers are not counted here)
+    bus_gaps: int = 0  # times the interface went down while logging
+    bus_down_s: float = 0.0
     kernel_drops: int = 0  # SO_RXQ_OVFL (cumulative for this socket)
     drops_reachable: bool = False
     started: float = field(default_factory=time.monotonic)
@@ -73,6 +86,7 @@ class BusLogger:
             self.stats.drops_reachable = False
         self.stats.iface_before = interface_stats(channel)
         self.writer = make_writer(path, rotate_mb)
+        self.gap = BusGap(channel, "remnant log")
 
     def install_signal_handlers(self) -> None:
         def handler(signum, frame):
@@ -115,14 +129,43 @@ class BusLogger:
                     break
                 r, _, _ = select.select([sock], [], [], min(left, 0.1))
                 if r:
-                    self._drain(count, limit=1024)
+                    try:
+                        self._drain(count, limit=1024)
+                    except OSError as exc:
+                        if not is_bus_down(exc):
+                            raise
+                        self._bus_gap(exc, t_end)
             if self.stop:
                 # Frames the kernel already queued were on the bus before the stop request:
                 # log them too, so a stop never loses what was received.
-                self._drain(count)
+                try:
+                    self._drain(count)
+                except OSError as exc:
+                    if not is_bus_down(exc):
+                        raise
         finally:
             self.close()
         return st.as_dict()
+
+    def _bus_gap(self, exc: OSError, t_end: float) -> None:
+        """The interface went down: the gap's start marker, wait for it (or the stop / the
+        duration), the end marker."""
+        self._mark(CAN_ERR_BUSOFF, f"bus {self.channel} down ({exc.strerror or exc})")
+        back = self.gap.wait(exc.strerror or str(exc), t_end, lambda: self.stop, socks=(self.sock,))
+        self.stats.bus_gaps = self.gap.gaps
+        self.stats.bus_down_s = round(self.gap.down_seconds, 3)
+        if back:
+            self._mark(CAN_ERR_RESTARTED, f"bus {self.channel} back up after {self.gap.down_seconds:.1f} s")
+
+    def _mark(self, err_class: int, text: str) -> None:
+        import can
+
+        now = time.time()
+        log_event = getattr(self.writer, "log_event", None)
+        if log_event is not None:  # .asc, .blf: a comment line as well
+            log_event(f"remnant log: {text}", now)
+        self.writer(can.Message(timestamp=now, channel=self.channel, arbitration_id=err_class,
+                                is_error_frame=True, dlc=8, data=bytes(8), is_rx=True))
 
     def _drain(self, count: int, limit: int = 0) -> None:
         """Write the queued frames without blocking: up to ``limit`` (0 = until the queue is

@@ -2,8 +2,10 @@
 the bus carried, compared with a second, independent raw-socket reader."""
 from __future__ import annotations
 
+import errno
 import os
 import signal
+import subprocess
 import socket
 import struct
 import threading
@@ -37,6 +39,10 @@ class RawReader(threading.Thread):
             try:
                 rec = self.s.recv(72)
             except socket.timeout:
+                continue
+            except OSError as exc:  # the interface went down (test_bus_down_and_up): read on
+                if exc.errno != errno.ENETDOWN:
+                    raise
                 continue
             can_id, length, flags, _, _, data = CANFD.unpack(rec.ljust(72, b"\0"))
             self.frames.append((can_id & 0x1FFFFFFF, length, bytes(data[:length]), bool(flags & 1)))
@@ -129,3 +135,55 @@ def test_unknown_suffix(tmp_path):
     r = subprocess.run(h.remnant_cmd() + ["log", "-o", str(tmp_path / "x.bin")], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and "unknown log format" in r.stderr
+
+
+def send_counting(vcan: str, n: int, first: int = 0, pause: float = 0.002) -> None:
+    with can.Bus(interface="socketcan", channel=vcan, fd=True) as b:
+        for i in range(first, first + n):
+            b.send(can.Message(arbitration_id=0x125, is_extended_id=False, is_fd=True,
+                               bitrate_switch=True, data=i.to_bytes(4, "little") * 2))
+            time.sleep(pause)
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".log", ".blf"])
+def test_bus_down_and_up(vcan, tmp_path, suffix):
+    """The interface down for 1 s while logging: one line each way, no traceback, the gap in the
+    file as a CAN_ERR_BUSOFF error frame then a CAN_ERR_RESTARTED one, and every frame before
+    and after it (compared with an independent reader)."""
+    from remnant.logger import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
+
+    if os.geteuid() != 0:
+        pytest.skip("needs root for ip link (the VM of tests/e2e/vm/run)")
+    out = tmp_path / f"gap{suffix}"
+    reader = RawReader(vcan)
+    reader.start()
+    lg = h.start_logger(vcan, out, tmp_path / "log.out")
+    try:
+        send_counting(vcan, 200)
+        subprocess.run(["ip", "link", "set", vcan, "down"], check=True)
+        time.sleep(1.0)
+        subprocess.run(["ip", "link", "set", vcan, "up"], check=True)
+        time.sleep(0.3)
+        send_counting(vcan, 200, first=200)
+        time.sleep(0.3)
+        assert lg.alive(), lg.new_output()
+    finally:
+        rc = stop_capture(lg, reader)
+    text = lg.new_output()
+    assert rc == 0 and "Traceback" not in text, text
+    assert f"remnant log: bus {vcan} is down" in text and f"bus {vcan} is back up after" in text, text
+    assert "bus down 1 time(s)" in text, text
+    msgs = list(can.LogReader(str(out)))
+    errs = [(i, m.arbitration_id) for i, m in enumerate(msgs) if m.is_error_frame]
+    assert len(errs) == 2, errs
+    if suffix == ".asc":  # an ASC ErrorFrame has no class: the comment lines name the gap
+        body = out.read_text()
+        assert body.index(f"remnant log: bus {vcan} down") < body.index(f"remnant log: bus {vcan} back up")
+    if suffix == ".blf":  # only BLF keeps the error class (candump .log and .asc write none)
+        assert [e[1] for e in errs] == [CAN_ERR_BUSOFF, CAN_ERR_RESTARTED], errs
+    counts = [int.from_bytes(m.data[:4], "little") for m in msgs if not m.is_error_frame]
+    assert counts == list(range(400))  # nothing lost on either side of the gap
+    assert errs[0][0] == 200 and errs[1][0] == 201  # the gap sits between frame 199 and 200
+    assert [f[0] for f in reader.frames] == [0x125] * 400
+    gap_s = msgs[errs[1][0]].timestamp - msgs[errs[0][0]].timestamp
+    assert 0.8 < gap_s < 3.0, gap_s

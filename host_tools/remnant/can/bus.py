@@ -7,6 +7,11 @@ of CPU per frame building :class:`can.Message` objects.
 
 ENOBUFS (the interface's TX queue is full: txqueuelen too small or a burst) is retried with an
 exponential back-off and counted; it is never silently dropped.
+
+The interface going down (``ip link set vcan0 down``) makes a socket report ENETDOWN once; the
+socket stays bound and receives again when the interface is back up. :class:`BusGap` turns that
+into one line when it goes down, one when it is back, and a wait in between (bounded by the
+caller's deadline and stop request), so the host tools carry on instead of dying.
 """
 from __future__ import annotations
 
@@ -15,6 +20,7 @@ import errno
 import select
 import socket
 import struct
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +41,9 @@ CAN_RTR_FLAG = 0x40000000
 CAN_ERR_FLAG = 0x20000000
 CAN_SFF_MASK = 0x7FF
 SO_RXQ_OVFL = 40  # include/uapi/asm-generic/socket.h
+
+
+BUS_DOWN_ERRNOS = (errno.ENETDOWN,)
 
 
 class BusOpenError(CliFailure):
@@ -73,6 +82,58 @@ def check_interface(channel: str, *, fd: bool = True) -> None:
             raise BusOpenError(f"{channel} is down (ip link set {channel} up)")
     except OSError:  # sysfs not readable: let the bind tell
         pass
+
+
+def interface_up(channel: str) -> bool:
+    """IFF_UP of the interface (sysfs); False when it is gone or unreadable."""
+    try:
+        return bool(int((Path("/sys/class/net") / channel / "flags").read_text(), 16) & 0x1)
+    except (OSError, ValueError):
+        return False
+
+
+def is_bus_down(exc: BaseException) -> bool:
+    """True for the error a socket reports when its interface went down (an OSError, or
+    python-can's CanOperationError carrying the errno)."""
+    code = getattr(exc, "errno", None)
+    if code is None:
+        code = getattr(exc, "error_code", None)
+    return code in BUS_DOWN_ERRNOS
+
+
+class BusGap:
+    """The bus going down and coming back for one tool: says so on ``out`` in one line each way
+    (``{who}: bus vcan0 is down (...): waiting for it`` / ``... is back up after 1.0 s``), waits in
+    between and counts the gaps."""
+
+    def __init__(self, channel: str, who: str = "remnant", out=None) -> None:
+        self.channel = channel
+        self.who = who
+        self.out = out
+        self.gaps = 0
+        self.down_seconds = 0.0
+
+    def say(self, text: str) -> None:
+        print(f"{self.who}: {text}", file=self.out or sys.stderr, flush=True)
+
+    def wait(self, why: str, deadline: float = float("inf"), stop=lambda: False,
+             socks=()) -> bool:
+        """The bus went down (``why``): wait until it is up again, ``deadline`` (monotonic) or
+        ``stop()``. True when it is back; then the pending error of each of ``socks`` is cleared."""
+        self.gaps += 1
+        t0 = time.monotonic()
+        self.say(f"bus {self.channel} is down ({why}): waiting for it to come back up")
+        while not interface_up(self.channel):
+            if stop() or time.monotonic() >= deadline:
+                self.down_seconds += time.monotonic() - t0
+                return False
+            time.sleep(0.05)
+        for s in socks:
+            s.getsockopt(socket.SOL_SOCKET, socket.SO_ERROR)  # the ENETDOWN not yet reported
+        dt = time.monotonic() - t0
+        self.down_seconds += dt
+        self.say(f"bus {self.channel} is back up after {dt:.1f} s: carrying on")
+        return True
 
 
 def open_bus(channel: str, *, fd: bool = True, can_filters: list[dict] | None = None,
@@ -164,8 +225,11 @@ class RawSender:
         self.send_raw(pack_fd(can_id, data, brs=brs))
 
 
-def send_message(bus, msg, stats: TxStats | None = None, *, max_wait: float = 2.0) -> None:
-    """``bus.send(msg)`` with ENOBUFS retried (exponential back-off) and counted."""
+def send_message(bus, msg, stats: TxStats | None = None, *, max_wait: float = 2.0,
+                 gap: BusGap | None = None, bus_wait: float = 10.0) -> None:
+    """``bus.send(msg)`` with ENOBUFS retried (exponential back-off) and counted. With ``gap``,
+    a bus that is down is waited for (up to ``bus_wait`` s, said in one line by ``gap``), then
+    the frame is sent; still down after that: :class:`BusOpenError`."""
     import can
 
     delay = 50e-6
@@ -177,6 +241,12 @@ def send_message(bus, msg, stats: TxStats | None = None, *, max_wait: float = 2.
                 stats.frames += 1
             return
         except can.CanOperationError as exc:
+            if gap is not None and is_bus_down(exc):
+                if not gap.wait(f"send: {exc}", time.monotonic() + bus_wait, socks=(bus.socket,)):
+                    raise BusOpenError(f"bus {gap.channel} is down (no way to send for "
+                                       f"{bus_wait:g} s)") from None
+                t0 = time.monotonic()
+                continue
             if getattr(exc, "error_code", None) not in (errno.ENOBUFS, errno.EAGAIN):
                 raise
             if stats is not None:

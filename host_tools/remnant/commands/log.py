@@ -5,7 +5,9 @@
 
 Prints ``remnant log ready`` once it listens; stops on SIGTERM/SIGINT, --duration or --count and
 prints the frames written and the kernel's drop counter (SO_RXQ_OVFL). Exit status 1 if the
-kernel dropped frames.
+kernel dropped frames. The bus going down and up is said in one line each way and recorded in
+the file as two error frames (CAN_ERR_BUSOFF at the start of the gap, CAN_ERR_RESTARTED at its
+end; .asc/.blf also get a comment); logging carries on.
 """
 from __future__ import annotations
 
@@ -80,7 +82,9 @@ def run(args):
     drops = summary["kernel_drops"]
     how = "SO_RXQ_OVFL" if summary["drops_reachable"] else "not reachable"
     print(f"log summary: {summary['frames']} frames written ({summary['fd_frames']} FD) in "
-          f"{summary['elapsed_s']:.2f} s to {args.output}; kernel drops {drops} ({how})", flush=True)
+          f"{summary['elapsed_s']:.2f} s to {args.output}; kernel drops {drops} ({how})"
+          + (f"; bus down {summary['bus_gaps']} time(s), {summary['bus_down_s']:.1f} s in all"
+             if summary["bus_gaps"] else ""), flush=True)
     if args.summary_json:
         with open(args.summary_json, "w") as f:
             json.dump(summary, f, indent=1)
