@@ -411,3 +411,66 @@ def test_forged_measurements_never_act(vcan, tmp_path, table, procs, client):
         ok = True
     finally:
         RESULTS.append(("3000 forged measurements", ok))
+
+
+class FakeHeartbeats:
+    """Another sender of node 0's Heartbeat (a copy of the real node's with its own uptime,
+    from 10 ms), every 100 ms on its own socket, in a thread."""
+
+    def __init__(self, vcan: str, client: NodeClient, node: int = 0) -> None:
+        import threading
+
+        self.signals = dict(client.heartbeat(node, timeout=2.0))
+        self.node = node
+        self.proto = client.p
+        self.bus = open_bus(vcan)
+        self.halt = threading.Event()
+        self.sent = 0
+        self.thread = threading.Thread(target=self._beat, daemon=True)
+        self.thread.start()
+
+    def _beat(self) -> None:
+        while not self.halt.wait(0.1):
+            sig = {**self.signals, "UptimeMs": 10 + 100 * self.sent}
+            self.bus.send(self.proto.encode("Heartbeat", self.node, sig, scaling=False))
+            self.sent += 1
+
+    def close(self) -> None:
+        self.halt.set()
+        self.thread.join(2)
+        self.bus.shutdown()
+
+
+def test_host_names_a_duplicate_node(vcan, tmp_path, table, procs, client):
+    """Two senders of node 0's heartbeat: `remnant status` says so in one line (exit 1), and so
+    does `remnant run` (its own node 0 plus the stray one); without the stray one both work."""
+    import subprocess
+
+    ok = False
+    try:
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table)
+        procs.append(node)
+        status = h.remnant_cmd() + ["status", "--bus", vcan, "--node", "0", "--json"]
+        r = subprocess.run(status, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0 and r.stdout.count("\n") == CH, r.stderr
+        fake = FakeHeartbeats(vcan, client)
+        try:
+            time.sleep(0.5)
+            r = subprocess.run(status, capture_output=True, text=True, timeout=60)
+            assert r.returncode == 1, (r.returncode, r.stdout, r.stderr)
+            lines = r.stderr.strip().splitlines()
+            assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+            assert lines[0].startswith("remnant: error: two senders of node 0's heartbeat"), lines
+            node.stop()  # `remnant run` starts its own node 0: the stray one still beats
+            rr = subprocess.run(h.remnant_cmd() + ["run", "--bus", vcan, "-o", str(tmp_path / "run"),
+                                                   "--channels", str(CH)],
+                                capture_output=True, text=True, timeout=120)
+            assert rr.returncode == 1 and "Traceback" not in rr.stderr, rr.stderr[-3000:]
+            err = [ln for ln in rr.stderr.splitlines() if ln.startswith("remnant: error:")]
+            assert len(err) == 1 and "two senders of node 0's heartbeat" in err[0], rr.stderr[-3000:]
+            assert fake.sent > 5
+        finally:
+            fake.close()
+        ok = True
+    finally:
+        RESULTS.append(("duplicate node (host)", ok))

@@ -13,6 +13,13 @@ clock, strictly increasing; a node that answers REPLAYED tells its last value, a
 sent once more above it) and Mac = the first 4 bytes of AES-128-CMAC over the identifier (2
 bytes little endian) and the frame packed with Mac = 0 (``cryptography``'s CMAC). QUERY,
 GET_PARAM, STOP and ABORT are never signed (a node accepts them from anyone).
+
+The bus going down (ENETDOWN) is said in one line on stderr and waited for (receiving: until
+the caller's deadline; sending: up to 10 s), then the client carries on. Two senders of one
+node's Heartbeat (two nodes set to one number) raise :class:`DuplicateNode`: every heartbeat of
+a node is put on a track of consistent uptimes (the uptime grows with the host's clock, within
+0.5 s, and the channel count stays); a heartbeat on an older track after a newer one started
+means two senders (a restarted node opens a new track and the old one stays silent).
 """
 from __future__ import annotations
 
@@ -22,7 +29,7 @@ from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 from remnant import params
-from remnant.can.bus import TxStats, kernel_filters, send_message
+from remnant.can.bus import BusGap, TxStats, is_bus_down, kernel_filters, send_message
 from remnant.can.codec import Protocol, protocol
 from remnant.cli import CliError, CliFailure
 from remnant.wire import AFRAC_SCALE, FIELDS, REMNANT_SCALE, VOLT_SCALE, Error, Opcode
@@ -70,6 +77,41 @@ class NoAnswer(CliFailure):
     pass
 
 
+class DuplicateNode(CliFailure):
+    """Heartbeats of one node number from two senders."""
+
+
+class HeartbeatTracks:
+    """Per node, the tracks of consistent heartbeats (see the module's docstring)."""
+
+    SLACK_MS = 500  # uptime against the host's clock: queueing and a loaded host stay well inside
+    FORGET_S = 3.0  # a track silent this long is gone (a node that was restarted or unplugged)
+
+    def __init__(self) -> None:
+        self.tracks: dict[int, list[list]] = {}  # node -> [[host_t, uptime_ms, channels], ...], newest last
+
+    def add(self, node: int, uptime_ms: int, channels: int, now: float) -> tuple | None:
+        """Record a heartbeat received at ``now`` (s, the kernel's receive timestamp, so frames
+        read late from the socket queue are not misjudged); returns (uptime of the other sender, this one) when two interleave."""
+        tracks = [t for t in self.tracks.get(node, []) if now - t[0] < self.FORGET_S]
+        hit, best = None, self.SLACK_MS
+        for i, t in enumerate(tracks):  # the closest consistent track
+            off = abs((uptime_ms - t[1] - (now - t[0]) * 1000.0 + 2**31) % 2**32 - 2**31)
+            if t[2] == channels and off <= best:
+                hit, best = i, off
+        clash = None
+        if hit is None:
+            tracks.append([now, uptime_ms, channels])
+        else:
+            if hit != len(tracks) - 1:  # an older sender again after a newer one: two senders
+                clash = (tracks[-1][1], uptime_ms)
+            t = tracks.pop(hit)
+            t[0], t[1] = now, uptime_ms
+            tracks.append(t)
+        self.tracks[node] = tracks
+        return clash
+
+
 class Rejected(CliFailure):
     def __init__(self, text: str, result: int, detail: int) -> None:
         super().__init__(text)
@@ -105,6 +147,8 @@ class NodeClient:
         self.tx = TxStats()
         self._pending: list = []  # frames received while waiting for something else
         self._a_max: dict[int, float] = {}  # node -> its A_max (V), from Heartbeat.AMax / GET_PARAM
+        self.gap = BusGap(channel_name)
+        self.beats = HeartbeatTracks()
 
     # ------------------------------------------------------------ low level
     def _next_seq(self) -> int:
@@ -112,30 +156,61 @@ class NodeClient:
         return self.seq
 
     def send(self, name: str, node: int, signals: dict, *, scaling: bool = True) -> None:
-        send_message(self.bus, self.p.encode(name, node, signals, scaling=scaling), self.tx)
+        self._send_msg(self.p.encode(name, node, signals, scaling=scaling))
+
+    def _send_msg(self, msg) -> None:
+        send_message(self.bus, msg, self.tx, gap=self.gap)
+
+    def _recv(self, deadline: float):
+        """The next frame before ``deadline``, or None; a bus that went down is waited for."""
+        import can
+
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            try:
+                return self.bus.recv(timeout=left)
+            except can.CanOperationError as exc:
+                if not is_bus_down(exc):
+                    raise
+                if not self.gap.wait(str(exc), deadline, socks=(self.bus.socket,)):
+                    return None
+
+    def _heartbeat_seen(self, d, stamp: float) -> None:
+        sig = d.signals
+        if "AMax" in sig:
+            self._a_max[d.node] = sig["AMax"] * VOLT_SCALE
+        clash = self.beats.add(d.node, sig.get("UptimeMs", 0), sig.get("Channels", 0), stamp or time.time())
+        if clash is not None:
+            raise DuplicateNode(
+                f"two senders of node {d.node}'s heartbeat on {self.name} (uptimes {clash[0]} ms and "
+                f"{clash[1]} ms interleave): two nodes have the number {d.node}; give each its own --node")
 
     def frames(self, deadline: float, names: set[str] | None = None):
         """Decoded frames until ``deadline`` (monotonic); yields :class:`Decoded`. With ``names``
-        only those messages are decoded (others are skipped by identifier, cheaply)."""
+        only those messages are decoded (others are skipped by identifier, cheaply); heartbeats
+        are always looked at (:class:`DuplicateNode`)."""
         bases = None if names is None else {self.p.base(n) for n in names}
+        hb_base = self.p.base("Heartbeat")
         while True:
             if self._pending:
                 msg = self._pending.pop(0)
             else:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return
-                msg = self.bus.recv(timeout=left)
+                msg = self._recv(deadline)
                 if msg is None:
                     return
             if msg.is_error_frame or msg.is_extended_id:
                 continue
-            if bases is not None and self.p.split_id(msg.arbitration_id)[0] not in bases:
+            base = self.p.split_id(msg.arbitration_id)[0]
+            if bases is not None and base not in bases and base != hb_base:
                 continue
             d = self.p.decode(msg, scaling=False)
             if d is not None:
-                if d.name == "Heartbeat" and "AMax" in d.signals:
-                    self._a_max[d.node] = d.signals["AMax"] * VOLT_SCALE
+                if d.name == "Heartbeat":
+                    self._heartbeat_seen(d, msg.timestamp)
+                    if bases is not None and base not in bases:
+                        continue
                 yield d
 
     def _wait_ack(self, node: int, seq: int, opcode: int, timeout: float, what: str,
@@ -183,8 +258,8 @@ class NodeClient:
         can_id = self.p.frame_id(name, node)
         header = {**header, "Mac": 0}
         header["Mac"] = mac(self.key, can_id, lay.pack(header, slots))
-        send_message(self.bus, can.Message(arbitration_id=can_id, is_extended_id=False, is_fd=True,
-                                           bitrate_switch=True, data=lay.pack(header, slots)), self.tx)
+        self._send_msg(can.Message(arbitration_id=can_id, is_extended_id=False, is_fd=True,
+                                   bitrate_switch=True, data=lay.pack(header, slots)))
 
     def _secured(self, node: int, name: str, fields: dict, slots, opcode: int, timeout: float,
                  what: str, collect: list | None = None) -> Ack:
@@ -263,9 +338,8 @@ class NodeClient:
             data = lay.pack({"Seq": seq, "Count": len(chunk)}, slots)
             import can
 
-            send_message(self.bus, can.Message(arbitration_id=self.p.frame_id("SetTargets", node),
-                                               is_extended_id=False, is_fd=True,
-                                               bitrate_switch=True, data=data), self.tx)
+            self._send_msg(can.Message(arbitration_id=self.p.frame_id("SetTargets", node),
+                                       is_extended_id=False, is_fd=True, bitrate_switch=True, data=data))
             acks.append(self._wait_ack(node, seq, int(Opcode.SET_TARGETS),
                                        self.timeout if timeout is None else timeout,
                                        f"SetTargets ({len(chunk)} channels from {chunk[0][0]})"))
@@ -319,6 +393,12 @@ class NodeClient:
             if d.name == "Heartbeat" and d.node == node:
                 return d.signals
         raise NoAnswer(f"no heartbeat from node {node} on {self.name} within {timeout:g} s")
+
+    def check_unique(self, node: int, seconds: float = 0.25) -> None:
+        """Listen to ``node``'s heartbeats for ``seconds`` (more than two 100 ms periods, so a
+        second sender shows: :class:`DuplicateNode`); other frames of the window are dropped."""
+        for _ in self.frames(time.monotonic() + seconds, {"Heartbeat"}):
+            pass
 
     def statuses_until(self, deadline: float, sink) -> None:
         """Feed every ChannelStatus/NodeError/Heartbeat until ``deadline`` into ``sink(decoded)``."""

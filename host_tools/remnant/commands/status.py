@@ -50,6 +50,7 @@ def run(args):
             return watch_json(args, c, first, n)
         if args.watch:
             return watch(args, c, first, n)
+        c.check_unique(args.node)  # two nodes with this number: one clear error, not a mixed table
         rows, notes = channel_view(c, args.node, first, n)
         a_max = c.a_max(args.node)
     if args.json:
