@@ -172,6 +172,11 @@ int main(int argc, char **argv)
             int32_t a;
             if (rm_law_begin(&s, (rm_law_id_t)law, &p, &m, target, &a) != 0) return 1;
             for (int it = 0; it < 100; it++) {
+                /* the law's model follows the drive, as a core channel's does (scheduler.c) */
+                rm_model_apply(&m, s.reset_sign * tab.a_max);
+                rm_model_apply(&m, 0);
+                rm_model_apply(&m, s.a);
+                rm_model_apply(&m, 0);
                 int32_t y;
                 rm_model_rho(&plant, s.a, s.reset_sign, &y);
                 rm_law_step_t st;

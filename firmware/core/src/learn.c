@@ -25,10 +25,8 @@ int rm_learn_observe(struct rm_model *m, int32_t A, int reset_sign, int32_t y)
     if (m == NULL || m->table == NULL || y < RM_Y_WIRE_MIN || y > RM_Y_WIRE_MAX) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
-    rm_model_t base = *m; /* the model without what was learned: x */
-    base.learn.gain = RM_GAIN_ONE;
-    int32_t x = 0;
-    const int rc = rm_model_rho(&base, A, reset_sign, &x);
+    int32_t x = 0; /* the model without what was learned */
+    const int rc = rm_model_rho_unlearned(m, A, reset_sign, &x);
     if (rc < 0) {
         return rc;
     }

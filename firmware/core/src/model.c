@@ -111,10 +111,15 @@ static int64_t learned(const rm_model_t *m, int64_t v)
     return m->learn.gain == RM_GAIN_ONE ? v : rm_shr_round64(v * m->learn.gain, RM_GAIN_FRAC_BITS);
 }
 
+/* A normalized output (Q1.30) times the model's calibration gain, Q11.20 about the offset. */
+static int64_t calibrated(const rm_model_t *m, int32_t yn)
+{
+    return rm_shr_round64((int64_t)yn * m->gain, RM_EV_FRAC_BITS + RM_GAIN_FRAC_BITS - RM_Y_FRAC_BITS);
+}
+
 static int32_t norm_to_y(const rm_model_t *m, int32_t yn)
 {
-    const int64_t v = rm_shr_round64((int64_t)yn * m->gain, RM_EV_FRAC_BITS + RM_GAIN_FRAC_BITS - RM_Y_FRAC_BITS);
-    return rm_sat32(learned(m, v) + m->offset);
+    return rm_sat32(learned(m, calibrated(m, yn)) + m->offset);
 }
 
 int rm_model_calibration(const rm_table_t *table, int32_t channel_gain, int32_t channel_offset, int32_t *gain,
@@ -283,6 +288,28 @@ static int64_t rho_norm(const rm_table_t *t, int32_t A, int reset_sign)
 static int32_t rho_y(const rm_model_t *m, int32_t A, int reset_sign)
 {
     return norm_to_y(m, rm_sat32(rho_norm(m->table, A, reset_sign)));
+}
+
+/* 1 when the state is the drive's own (reset_sign * A_max, A, 0), A inside the side, with no merge
+ * since init: then m->y is rho_norm(A) to the bit. Without a merge the output is the integer sum
+ * -+E_tot + sum of seg_contrib over the stack whatever the history (wiped pairs are subtracted
+ * exactly), and rho_norm is that sum for this stack; no partial sum saturates while E_tot <= 1.5
+ * (each is within a few LSB of a mass in [-E_tot, E_tot]; tables are normalized to about 1). */
+static int holds_rho_of(const rm_model_t *m, int32_t A, int reset_sign)
+{
+    const rm_table_t *t = m->table;
+    return m->n == 3U && m->merges == 0U && m->pts[1] == A && m->pts[2] == 0 &&
+           m->pts[0] == (reset_sign < 0 ? -t->a_max : t->a_max) && total(t) <= RM_EV_ONE + RM_EV_ONE / 2;
+}
+
+int rm_model_rho_unlearned(const rm_model_t *m, int32_t A, int reset_sign, int32_t *x)
+{
+    if (x == NULL || !side_ok(m, A, reset_sign)) {
+        return -RM_ERR_INVALID_ARGUMENT;
+    }
+    const int32_t yn = holds_rho_of(m, A, reset_sign) ? m->y : rm_sat32(rho_norm(m->table, A, reset_sign));
+    *x = rm_sat32(calibrated(m, yn) + m->offset);
+    return 0;
 }
 
 int rm_model_rho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *y)

@@ -333,6 +333,51 @@ static void test_rho_drho_inv(void **st)
     assert_true(fabs((double)sl / (1 << 24) - 1.0 / 400.0) < 1e-6);
 }
 
+/* rm_model_rho_unlearned: after the drive (reset, 0, A, 0) the state's output is taken; it must be
+ * rm_model_rho without the learned gain to the bit, on both sides, at 400 V and 1500 V, and
+ * also after other histories (evaluated then). */
+static void test_rho_unlearned_from_drive(void **st)
+{
+    (void)st;
+    const rm_table_t *tabs[] = {&tu, &tg, &tuh, &tgh};
+    long from_state = 0;
+    for (int w = 0; w < 4; w++) {
+        const rm_table_t *t = tabs[w];
+        rm_model_t m, ref;
+        rm_model_init(&m, t, RM_GAIN_ONE + RM_GAIN_ONE / 5, RM_Y_ONE / 10);
+        m.learn.gain = RM_GAIN_ONE * 3 / 2; /* must not enter x */
+        rm_model_init(&ref, t, RM_GAIN_ONE + RM_GAIN_ONE / 5, RM_Y_ONE / 10);
+        for (int k = 0; k < 4000; k++) {
+            const int s = (k & 1) ? 1 : -1;
+            int32_t a = (int32_t)(urand() * t->a_max);
+            if (k % 97 == 0) a = k % 2 ? t->a_max : 0; /* the side's ends */
+            if (k % 89 == 0) a = 1;
+            a = -s * a;
+            rm_model_apply(&m, s * t->a_max);
+            rm_model_apply(&m, 0);
+            rm_model_apply(&m, a);
+            if (k % 5 == 0) rm_model_apply(&m, a / 3); /* another history: not the drive's state */
+            rm_model_apply(&m, 0);
+            int32_t x = 0, xr = 0;
+            assert_int_equal(rm_model_rho_unlearned(&m, a, s, &x), 0);
+            assert_int_equal(rm_model_rho(&ref, a, s, &xr), 0);
+            assert_int_equal(x, xr);
+            from_state += (m.n == 3U && m.pts[1] == a) ? 1 : 0;
+            /* another amplitude than the state's: evaluated */
+            assert_int_equal(rm_model_rho_unlearned(&m, a / 2, s, &x), 0);
+            assert_int_equal(rm_model_rho(&ref, a / 2, s, &xr), 0);
+            assert_int_equal(x, xr);
+        }
+    }
+    assert_true(from_state > 10000); /* the state's path was the one checked, mostly */
+    rm_model_t m;
+    rm_model_init(&m, &tu, RM_GAIN_ONE, 0);
+    int32_t x;
+    assert_int_equal(rm_model_rho_unlearned(&m, -1, -1, &x), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_model_rho_unlearned(&m, 0, 0, &x), -RM_ERR_INVALID_ARGUMENT);
+    assert_int_equal(rm_model_rho_unlearned(&m, 0, -1, NULL), -RM_ERR_INVALID_ARGUMENT);
+}
+
 static void test_gain_offset(void **st)
 {
     (void)st;
@@ -352,7 +397,7 @@ int main(void)
         cmocka_unit_test(test_everett_nodes_exact), cmocka_unit_test(test_vs_reference),
         cmocka_unit_test(test_vs_sim_relay_grid),   cmocka_unit_test(test_wiping_out_and_reset),
         cmocka_unit_test(test_depth_bound_merge),   cmocka_unit_test(test_rho_drho_inv),
-        cmocka_unit_test(test_gain_offset),
+        cmocka_unit_test(test_gain_offset),         cmocka_unit_test(test_rho_unlearned_from_drive),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

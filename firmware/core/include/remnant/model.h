@@ -86,6 +86,13 @@ int32_t rm_model_output(const rm_model_t *m);
  * ([0, A_max] for -1, [-A_max, 0] for +1) or bad sign: -RM_ERR_INVALID_ARGUMENT. */
 int rm_model_rho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *y);
 
+/* rho(A) without the learned gain (learn.h's x): the table's model with its calibration. When the
+ * state is the drive's own after the pulse (reset_sign * A_max, A, 0; no merge since init), the
+ * output already is that value to the bit and no Everett function is evaluated (the core's
+ * channels, whose model follows every segment driven); otherwise it is evaluated as rm_model_rho.
+ * Errors as rm_model_rho. */
+int rm_model_rho_unlearned(const rm_model_t *m, int32_t A, int reset_sign, int32_t *x);
+
 /* rho'(A), the upper-right derivative in A (jumps at grid nodes), Q8.24 output units per volt,
  * gain applied. At A = +-A_max the one-sided derivative inside the range. */
 int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope);
