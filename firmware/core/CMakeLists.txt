@@ -20,6 +20,7 @@ set(RM_CORE_SOURCES
   src/param.c
   src/channel.c
   src/scheduler.c
+  src/mirror.c
   src/status.c
   src/index.c
   src/strerror.c

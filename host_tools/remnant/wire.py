@@ -113,6 +113,12 @@ class Fallback(IntEnum):
     SLOPE = 0
     BISECT = 1
 
+class DriveMode(IntEnum):
+    "how a START drives the node's channels (parameter drive_mode)"
+
+    INDEPENDENT = 0
+    MIRROR = 1
+
 class Error(IntEnum):
     "CommandAck.Result, NodeError.Code: 0 or negative. -1..-31 are the core's RM_ERR_* negated, -32.. the CAN glue's"
 
@@ -185,6 +191,12 @@ class ParamId(IntEnum):
     STATUS_EACH_ITERATION = 60
     HOLD_NEEDS_START = 40
     STALL_US = 41
+    DRIVE_MODE = 64
+    LAYOUT_ROWS = 65
+    LAYOUT_COLS = 66
+    COUPLING = 67
+    MIRROR_ITERATIONS = 68
+    MIRROR_CLAMPED = 69
 
 
 ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
@@ -233,6 +245,10 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
     Fallback: {
         Fallback.SLOPE: 'model-slope step if inside the bracket, else bisection',
         Fallback.BISECT: 'always bisection',
+    },
+    DriveMode: {
+        DriveMode.INDEPENDENT: 'each channel pulses on its own when it gets an amplifier',
+        DriveMode.MIRROR: 'every started channel in one synchronised whole-mirror pulse per iteration, phases with barriers, amplitudes (I + c L)^-1 A_eff (docs/coupling.md)',
     },
     Error: {
         Error.OK: '',
@@ -300,6 +316,12 @@ ENUM_DOCS: dict[type, dict[IntEnum, str]] = {
         ParamId.STATUS_EACH_ITERATION: '1: a ChannelStatus for every completed iteration, stop and QUERY; 0: only for stops (HOLD / FAULT / IDLE, with the reason) and QUERY: the per-iteration data is in the DriveSegments + Measurements frames (the telemetry bridge derives it), a quarter less bus time per full-mirror iteration',
         ParamId.HOLD_NEEDS_START: '1: a target written to a HOLD channel is stored and moves nothing until START (a target write is high-voltage motion); 0: it re-engages the channel at once',
         ParamId.STALL_US: 'no new pulse starts while measurements are due and none arrived for this long (plant or sensor slow or lost); after timeout_us every active channel faults',
+        ParamId.DRIVE_MODE: 'INDEPENDENT (each channel on its own) or MIRROR (one synchronised whole-mirror pulse per iteration; START needs n_amp >= channels and layout_rows x layout_cols = channels; docs/coupling.md)',
+        ParamId.LAYOUT_ROWS: "the node's channels as a row-major layout_rows x layout_cols grid (the plant's layout: neighbours are up, down, left, right); 0 = not set (MIRROR START refused)",
+        ParamId.LAYOUT_COLS: "columns of the node's layout (see layout_rows)",
+        ParamId.COUPLING: "estimated neighbour coupling c (u_i = v_i + c * sum of the 4 neighbours' drive) that MIRROR inverts; 4c >= 1 is refused (the inversion's sweeps would not converge)",
+        ParamId.MIRROR_ITERATIONS: 'whole-mirror iterations of the current / last MIRROR run',
+        ParamId.MIRROR_CLAMPED: 'channel pulses of the current / last MIRROR run whose inverted amplitude was clamped to [0, A_max] (the target asks for more than the drive can give)',
     },
 }
 
@@ -527,5 +549,23 @@ PARAMS: dict[str, Param] = {
     'stall_us': Param(41, 'stall_us', 'node', 'int', 'us',
                 1.0, 1000, 2147483647, 200000, False, None, None,
                 'no new pulse starts while measurements are due and none arrived for this long (plant or sensor slow or lost); after timeout_us every active channel faults'),
+    'drive_mode': Param(64, 'drive_mode', 'node', 'int', '',
+                1.0, 0, 1, 0, False, 'DriveMode', None,
+                'INDEPENDENT (each channel on its own) or MIRROR (one synchronised whole-mirror pulse per iteration; START needs n_amp >= channels and layout_rows x layout_cols = channels; docs/coupling.md)'),
+    'layout_rows': Param(65, 'layout_rows', 'node', 'int', 'rows',
+                1.0, 0, 1024, 0, False, None, None,
+                "the node's channels as a row-major layout_rows x layout_cols grid (the plant's layout: neighbours are up, down, left, right); 0 = not set (MIRROR START refused)"),
+    'layout_cols': Param(66, 'layout_cols', 'node', 'int', 'columns',
+                1.0, 0, 1024, 0, False, None, None,
+                "columns of the node's layout (see layout_rows)"),
+    'coupling': Param(67, 'coupling', 'node', 'gain', '1',
+                1.52587890625e-05, 0, 16377, 0, False, None, None,
+                "estimated neighbour coupling c (u_i = v_i + c * sum of the 4 neighbours' drive) that MIRROR inverts; 4c >= 1 is refused (the inversion's sweeps would not converge)"),
+    'mirror_iterations': Param(68, 'mirror_iterations', 'node', 'int', '',
+                1.0, 0, 2147483647, 0, True, None, None,
+                'whole-mirror iterations of the current / last MIRROR run'),
+    'mirror_clamped': Param(69, 'mirror_clamped', 'node', 'int', '',
+                1.0, 0, 2147483647, 0, True, None, None,
+                'channel pulses of the current / last MIRROR run whose inverted amplitude was clamped to [0, A_max] (the target asks for more than the drive can give)'),
 }
 PARAMS_BY_ID: dict[int, Param] = {p.id: p for p in PARAMS.values()}

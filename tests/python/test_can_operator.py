@@ -369,7 +369,8 @@ def test_help_lists_every_parameter_with_unit_and_range(cmd, capsys):
     for p in PARAMS.values():
         line = next(ln for ln in out.splitlines() if ln.strip().startswith(p.name + " "))
         assert p.scope in line
-        assert (params.range_text(p) if not p.enum else "slope|bisect") in line
+        enum_names = "|".join(v.name.lower() for v in getattr(wire, p.enum)) if p.enum else ""
+        assert (params.range_text(p) if not p.enum else enum_names) in line
     assert "[1e-06, 1] FS" in out and "[1, 2147483647] us" in out and "read-only" in out
 
 

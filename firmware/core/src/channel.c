@@ -79,7 +79,7 @@ int rm_core_set_targets(rm_core_t *core, const rm_target_t *targets, size_t coun
 void rm_ch_fault(rm_core_t *c, uint16_t i, int cause)
 {
     rm_channel_t *ch = &c->ch[i];
-    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY | RM_FL_RESTORED);
+    ch->flags &= (uint8_t)~(RM_FL_STOP_REQ | RM_FL_RESTART | RM_FL_VERIFY | RM_FL_RESTORED | RM_FL_MIRROR);
     if (ch->v_now != 0) {
         ch->flags |= RM_FL_RAMP0;
     }
@@ -166,7 +166,8 @@ int rm_core_on_measurement(rm_core_t *core, uint32_t now_us, uint16_t channel, i
     }
     if (ch->state == RM_STATE_AWAIT_MEASUREMENT) {
         ch->y_meas = y;
-        rm_ch_set_state(core, channel, RM_STATE_UPDATE, RM_STOP_NONE);
+        /* a MIRROR channel keeps the stop reason its law already gave (mirror.c) */
+        rm_ch_set_state(core, channel, RM_STATE_UPDATE, (ch->flags & RM_FL_MIRROR) ? ch->stop_reason : RM_STOP_NONE);
         return 0;
     }
     verify_reading(core, channel, y);

@@ -72,6 +72,9 @@ static int start(rm_core_t *core, uint16_t first, uint16_t end, uint16_t *affect
         *affected = faulted;
         return -RM_ERR_CHANNELS_FAULTED;
     }
+    if (core->cfg.drive_mode == RM_DRIVE_MIRROR) {
+        return rm_mirror_start(core, first, end, affected); /* one synchronised group (mirror.c) */
+    }
     for (uint16_t i = first; i < end; i++) {
         const uint8_t st = core->ch[i].state;
         if (st == RM_STATE_IDLE || st == RM_STATE_HOLD) {

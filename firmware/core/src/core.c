@@ -18,6 +18,10 @@ void rm_core_config_default(rm_core_config_t *cfg)
     cfg->status_each_iteration = RM_WIRE_PARAM_STATUS_EACH_ITERATION_DEFAULT;
     cfg->stall_us = RM_WIRE_PARAM_STALL_US_DEFAULT;
     cfg->hold_needs_start = RM_WIRE_PARAM_HOLD_NEEDS_START_DEFAULT;
+    cfg->drive_mode = RM_WIRE_PARAM_DRIVE_MODE_DEFAULT;
+    cfg->layout_rows = RM_WIRE_PARAM_LAYOUT_ROWS_DEFAULT;
+    cfg->layout_cols = RM_WIRE_PARAM_LAYOUT_COLS_DEFAULT;
+    cfg->coupling = RM_WIRE_PARAM_COUPLING_DEFAULT;
 }
 
 int rm_core_init(rm_core_t *core, const rm_core_config_t *cfg)

@@ -6,7 +6,8 @@
  * channel.c   the per-channel state machine: begin, targets, measurements, updates, faults
  * scheduler.c rm_core_tick: urgent ramps, due segments, amplifier grants; next due time
  * status.c    status marks (dirty bitmap), pop, channel status, summary
- * index.c     running indexes: the bitmaps and counts that spare every scan of all channels */
+ * index.c     running indexes: the bitmaps and counts that spare every scan of all channels
+ * mirror.c    the MIRROR drive: one group's synchronised phases and the coupling inversion */
 #ifndef REMNANT_CORE_INTERNAL_H
 #define REMNANT_CORE_INTERNAL_H
 
@@ -19,6 +20,7 @@
 #define RM_FL_RESTART 0x08U  /* target changed while active: restart the law at UPDATE */
 #define RM_FL_VERIFY 0x10U   /* a measure-only reading was asked (rm_core_verify), not answered yet */
 #define RM_FL_RESTORED 0x20U /* engaged before a restart (rm_core_restore): its verify decides */
+#define RM_FL_MIRROR 0x40U   /* in the MIRROR group: mirror.c emits its segments and runs its law */
 
 #define RM_SEG_DONE 4U /* all four segments of an iteration emitted (reset, 0, A, 0) */
 
@@ -143,6 +145,22 @@ void rm_ch_next_segment(rm_core_t *c, uint16_t i, uint32_t now, rm_segment_t *ou
 
 /* scheduler.c: emit one segment of channel i to v (clamped to +-A_max) at now. */
 void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t measure, rm_segment_t *out);
+/* The same, the channel's model applying v_model (the channel's effective input, clamped to
+ * +-A_max) instead of its own drive v (MIRROR: the coupled pulse). */
+void rm_sched_emit_as(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, int32_t v_model, uint8_t measure,
+                      rm_segment_t *out);
+
+/* mirror.c */
+/* START in MIRROR mode of the channels [first, end) (none in FAULT: checked by the caller):
+ * refused when a group runs or a channel is active (-RM_ERR_STATE), n_amp < channels
+ * (-RM_ERR_HARD_LIMIT), the layout is not the node's channels (-RM_ERR_BAD_PARAM); nothing
+ * changes then. *affected = the channels started. */
+int rm_mirror_start(rm_core_t *c, uint16_t first, uint16_t end, uint16_t *affected);
+/* The group's step in rm_core_tick: barriers, phase segments (up to cap - *n into out), the
+ * laws after the measurements, the inversion. */
+void rm_mirror_tick(rm_core_t *c, uint32_t now, rm_segment_t *out, size_t cap, size_t *n);
+/* Microseconds until the group has something to do (0: now), UINT32_MAX if nothing runs. */
+uint32_t rm_mirror_next_due(const rm_core_t *c, uint32_t now);
 
 /* command.c: the command's channel range [*first, *end) (count 0 = all), or -RM_ERR_BAD_CHANNEL. */
 int rm_cmd_range(const rm_core_t *c, const rm_command_t *cmd, uint16_t *first, uint16_t *end);

@@ -20,7 +20,9 @@ enum {
     IN_V_NOW,  /* read-only channel state: voltage applied now */
     IN_TARGET, /* read-only channel state: target */
     IN_CAUSE,  /* read-only channel state: fault cause */
-    IN_REMNANT /* read-only channel state: last measurement */
+    IN_REMNANT, /* read-only channel state: last measurement */
+    IN_MIRROR_ITER,   /* read-only node state: mirror iterations of the MIRROR run */
+    IN_MIRROR_CLAMPED /* read-only node state: its clamped amplitudes */
 };
 
 typedef struct param_desc {
@@ -57,6 +59,12 @@ typedef struct param_desc {
 #define STORE_REMNANT(F, S) S(IN_REMNANT)
 #define STORE_HOLD_NEEDS_START(F, S) F(IN_CFG, rm_core_config_t, hold_needs_start)
 #define STORE_STALL_US(F, S) F(IN_CFG, rm_core_config_t, stall_us)
+#define STORE_DRIVE_MODE(F, S) F(IN_CFG, rm_core_config_t, drive_mode)
+#define STORE_LAYOUT_ROWS(F, S) F(IN_CFG, rm_core_config_t, layout_rows)
+#define STORE_LAYOUT_COLS(F, S) F(IN_CFG, rm_core_config_t, layout_cols)
+#define STORE_COUPLING(F, S) F(IN_CFG, rm_core_config_t, coupling)
+#define STORE_MIRROR_ITERATIONS(F, S) S(IN_MIRROR_ITER)
+#define STORE_MIRROR_CLAMPED(F, S) S(IN_MIRROR_CLAMPED)
 
 #define FIELD_SIZE(type, f) sizeof(((type *)0)->f)
 #define FIELD_INIT(w, type, f) .where = (w), .offset = offsetof(type, f), .width = FIELD_SIZE(type, f)
@@ -244,6 +252,8 @@ int rm_core_get_param(const rm_core_t *core, uint8_t param_id, uint16_t channel,
     case IN_TARGET: *value = ch->target; break;
     case IN_CAUSE: *value = ch->fault_cause; break;
     case IN_REMNANT: *value = ch->y_meas; break;
+    case IN_MIRROR_ITER: *value = (int32_t)(core->mirror.iterations & 0x7FFFFFFFU); break;
+    case IN_MIRROR_CLAMPED: *value = (int32_t)(core->mirror.clamped & 0x7FFFFFFFU); break;
     default: *value = core->a_max; break; /* IN_A_MAX */
     }
     return 0;

@@ -12,6 +12,12 @@ static uint32_t seg_duration(const rm_core_t *c, int32_t from, int32_t to)
 
 void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t measure, rm_segment_t *out)
 {
+    rm_sched_emit_as(c, i, now, v, v, measure, out);
+}
+
+void rm_sched_emit_as(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, int32_t v_model, uint8_t measure,
+                      rm_segment_t *out)
+{
     rm_channel_t *ch = &c->ch[i];
     v = rm_clamp32(v, -c->a_max, c->a_max); /* never outside +-A_max */
     out->channel = i;
@@ -23,7 +29,8 @@ void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t me
     if (c->ix_count[RM_IX_AMP] == 0U || (int32_t)(ch->t_due - c->ix_amp_due) < 0) {
         c->ix_amp_due = ch->t_due; /* (a bound for every holder: the tick visits them from then) */
     }
-    (void)rm_model_apply(&ch->model, v); /* cannot fail: v is within +-A_max of the model's table */
+    /* cannot fail: within +-A_max of the model's table */
+    (void)rm_model_apply(&ch->model, rm_clamp32(v_model, -c->a_max, c->a_max));
 }
 
 /* Step 2 for channel i: a law update, the next segment when its current one is done (or the
@@ -32,7 +39,9 @@ static int visit(rm_core_t *core, uint16_t i, uint32_t now_us, rm_segment_t *out
 {
     rm_channel_t *ch = &core->ch[i];
     int stalled = 0;
-    if (ch->state == RM_STATE_UPDATE) {
+    if (ch->flags & RM_FL_MIRROR) {
+        /* the group's phases (mirror.c) drive it and run its law; only its timeout is here */
+    } else if (ch->state == RM_STATE_UPDATE) {
         rm_ch_run_update(core, i);
     }
     if ((ch->flags & RM_FL_AMP) && rm_time_reached(now_us, ch->t_due)) {
@@ -142,6 +151,9 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
     if (core->faults.count != faults_before) {
         urgent_ramps(core, now_us, out, cap, &n); /* channels faulted mid-drive in step 2 */
     }
+    if (core->mirror.active) {
+        rm_mirror_tick(core, now_us, out, cap, &n); /* the MIRROR group's phases */
+    }
     /* 3. grant free amplifiers round robin to channels waiting in RESET, unless the measurements
      * stall (no new pulse while the plant may be gone) */
     if (core->ix_count[RM_IX_WAIT] > 0U && !rm_ch_stalled(core, now_us)) {
@@ -164,10 +176,10 @@ int rm_core_tick(rm_core_t *core, uint32_t now_us, rm_segment_t *out, size_t cap
 
 uint32_t rm_core_next_due(const rm_core_t *core, uint32_t now_us)
 {
-    uint32_t best = UINT32_MAX;
     if (core == NULL) {
-        return best;
+        return UINT32_MAX;
     }
+    uint32_t best = rm_mirror_next_due(core, now_us);
     const uint16_t nch = core->cfg.channels;
     for (uint16_t i = rm_ix_next(core, RM_IX_SET(RM_IX_AMP), 0, nch); i < nch;
          i = rm_ix_next(core, RM_IX_SET(RM_IX_AMP), (uint16_t)(i + 1U), nch)) {

@@ -18,7 +18,7 @@ if(NOT CMOCKA_LIB)
   return()
 endif()
 
-foreach(t fixed table model law core param hold learn)
+foreach(t fixed table model law core param hold learn mirror)
   add_executable(test_fw_${t} test_${t}.c)
   target_link_libraries(test_fw_${t} PRIVATE rm_test_support ${CMOCKA_LIB})
   target_compile_options(test_fw_${t} PRIVATE -Wall -Wextra -Wshadow -Werror)

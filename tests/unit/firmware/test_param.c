@@ -131,7 +131,7 @@ static void test_ranges_are_the_schema(void **st)
         if (hi < r->max) expect_refused(0, 0, r->id, r->max, beyond_max_err(r));
         checked++;
     }
-    assert_int_equal(readonly, 5); /* a_max, v_now, target, fault_cause, remnant */
+    assert_int_equal(readonly, 7); /* a_max, v_now, target, fault_cause, remnant, mirror_iterations, mirror_clamped */
     assert_int_equal(checked, RM_WIRE_PARAM_COUNT - readonly);
     /* a_max <= 2000 V: the schema's a0 max is the limit, the node's is its table's */
     assert_int_equal(RM_WIRE_PARAM_A0_MAX, RM_A_MAX_LIMIT);

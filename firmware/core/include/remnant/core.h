@@ -131,6 +131,34 @@ typedef enum {
 #define RM_PARAM_STATUS_EACH_ITERATION 60U /* 0 / 1: ChannelStatus per iteration (rm_core_config_t) */
 #define RM_PARAM_HOLD_NEEDS_START 40U /* 0/1: a target written to a HOLD channel waits for START */
 #define RM_PARAM_STALL_US 41U   /* no new pulse while measurements are this late (us) */
+#define RM_PARAM_DRIVE_MODE 64U /* RM_DRIVE_* (rm_core_config_t.drive_mode) */
+#define RM_PARAM_LAYOUT_ROWS 65U /* the node's row-major layout: rows (0 = not set) */
+#define RM_PARAM_LAYOUT_COLS 66U /* columns */
+#define RM_PARAM_COUPLING 67U   /* estimated neighbour coupling c, Q16.16, 0 <= 4c < 1 */
+#define RM_PARAM_MIRROR_ITERATIONS 68U /* read-only: mirror iterations of the current / last MIRROR run */
+#define RM_PARAM_MIRROR_CLAMPED 69U    /* read-only: inverted amplitudes clamped in that run */
+
+/* Drive modes (wire enum DriveMode, parameter drive_mode).
+ * MIRROR (src/mirror.c, docs/coupling.md): START puts every started channel in one group (it
+ * needs n_amp >= channels, layout_rows * layout_cols = channels and no channel active:
+ * -RM_ERR_HARD_LIMIT, -RM_ERR_BAD_PARAM, -RM_ERR_STATE; nothing starts then). Each mirror
+ * iteration: every channel's law gives its effective amplitude A_eff (channels already stopped
+ * by their law keep theirs: the reset wipes them too, so they are pulsed again until the whole
+ * group has stopped), the drive is A = (I + c L)^-1 A_eff (L: the sum over the 4 layout
+ * neighbours; projected Gauss-Seidel sweeps, A clamped to [0, A_max], counted in
+ * mirror_clamped), then phases with barriers (a phase starts when every channel finished
+ * the last): all to -A_max, all to 0 V, all pulses, all to 0 V with measure = 1. Within a phase
+ * every channel moves the same way, so each channel's input peaks at (I + c L) A = A_eff
+ * whatever the timing; its model applies that effective input; then, after a last barrier, the
+ * readings (a 0 V segment with measure = 1: a reading at the end of a channel's own return would
+ * see its neighbours still coming down). A target below the post-reset
+ * remnant (it would need the mirrored reset) stops at START with UNREACHABLE. When every channel
+ * of the group has a stop reason they all go to HOLD with it. Set settle_us to the bus's skew
+ * (the barrier is the node's end of a segment; the plant starts a ramp when its frame arrives). */
+typedef enum {
+    RM_DRIVE_INDEPENDENT = 0,
+    RM_DRIVE_MIRROR = 1
+} rm_drive_mode_t;
 
 /* A NodeCommand, as decoded by the port. channel_count == 0 means all channels (channel_first
  * must still be a valid channel, normally 0); otherwise channel_first .. +channel_count-1 must
@@ -189,6 +217,9 @@ typedef struct rm_core_config {
     uint8_t status_each_iteration; /* 1: status per completed iteration too; 0: stops + QUERY */
     uint32_t stall_us;       /* no new pulse while measurements are due and none came for this long */
     uint8_t hold_needs_start; /* 1: a target written to a HOLD channel waits for START */
+    uint8_t drive_mode;      /* RM_DRIVE_* (default INDEPENDENT) */
+    uint16_t layout_rows, layout_cols; /* the node's channels as a row-major grid (0 = not set) */
+    int32_t coupling;        /* estimated neighbour coupling c, Q16.16, 0 <= 4c < 1 */
 } rm_core_config_t;
 
 /* Per-channel state (internal layout; read it through rm_core_channel_status). */
@@ -210,7 +241,21 @@ typedef struct rm_channel {
     int32_t gain;       /* channel calibration gain, Q16.16 (the model holds it times the table's) */
     int32_t offset;     /* channel calibration offset, Q11.20 (plus the table's) */
     int16_t fault_cause; /* negated error code that faulted the channel (wire enum Error), 0 if none */
+    uint16_t mirror_a;   /* internal (MIRROR): the drive amplitude, a fraction of A_max x 65535 (in
+                          * the struct's padding: no RAM per channel) */
 } rm_channel_t;
+
+/* The MIRROR drive's group (src/mirror.c): its channels carry an internal flag. */
+typedef struct rm_mirror {
+    uint8_t active;      /* a group is running */
+    uint8_t phase;       /* 1..5: reset, back to 0, pulse, back to 0, readings */
+    uint8_t emitted;     /* every segment of the phase has been handed out */
+    uint16_t cursor;     /* next channel to emit (or to wait for, phase 4) */
+    uint16_t rows, cols; /* the layout of the run (taken at START) */
+    uint32_t t_end;      /* the phase's last segment is done then */
+    uint32_t iterations; /* mirror iterations of the current / last run */
+    uint32_t clamped;    /* inverted amplitudes clamped to [0, A_max] in that run */
+} rm_mirror_t;
 
 /* The faults since init (rm_core_faults): the port reports the new ones (NodeError). */
 typedef struct rm_fault_log {
@@ -241,6 +286,7 @@ typedef struct rm_core {
     uint16_t cmd_affected;     /* channels the last accepted command acted on (rm_core_command_affected) */
     uint32_t meas_clock;       /* last accepted measurement, or when the first one became due */
     rm_fault_log_t faults;
+    rm_mirror_t mirror;
     rm_channel_t ch[RM_MAX_CHANNELS];
 } rm_core_t;
 
