@@ -151,11 +151,13 @@ class BusLogger:
         """The interface went down: the gap's start marker, wait for it (or the stop / the
         duration), the end marker."""
         self._mark(CAN_ERR_BUSOFF, f"bus {self.channel} down ({exc.strerror or exc})")
+        before = self.gap.down_seconds
         back = self.gap.wait(exc.strerror or str(exc), t_end, lambda: self.stop, socks=(self.sock,))
         self.stats.bus_gaps = self.gap.gaps
         self.stats.bus_down_s = round(self.gap.down_seconds, 3)
         if back:
-            self._mark(CAN_ERR_RESTARTED, f"bus {self.channel} back up after {self.gap.down_seconds:.1f} s")
+            self._mark(CAN_ERR_RESTARTED, f"bus {self.channel} back up after "
+                                          f"{self.gap.down_seconds - before:.1f} s")
 
     def _mark(self, err_class: int, text: str) -> None:
         import can

@@ -474,3 +474,53 @@ def test_host_names_a_duplicate_node(vcan, tmp_path, table, procs, client):
         ok = True
     finally:
         RESULTS.append(("duplicate node (host)", ok))
+
+
+def error_frames(path) -> list[int]:
+    """Positions of the error frames in a python-can log file (the logger's gap markers)."""
+    return [i for i, m in enumerate(can.LogReader(str(path))) if m.is_error_frame]
+
+
+def test_bus_down_and_up_during_remnant_run(vcan, tmp_path):
+    """`remnant run --log --telemetry` with the interface down for 1 s during the run: the run,
+    its logger and its telemetry bridge each say so in one line and carry on; no traceback; the
+    run ends with its summary; the log has the gap (two error frames) with frames after it; the
+    plant saw no unsafe segment."""
+    import json
+    import subprocess
+
+    ok = False
+    try:
+        if os.geteuid() != 0:
+            pytest.skip("needs root for ip link (the VM of tests/e2e/vm/run)")
+        root = tmp_path / "run"
+        run = h.Proc("run", h.remnant_cmd() + ["run", "--bus", vcan, "-o", str(root), "--channels", "64",
+                                               "--amplifiers", "1", "--log", "--telemetry",
+                                               "--timeout", "90"], tmp_path / "run.out")
+        try:
+            run.wait_for_line("START", 90)
+            time.sleep(0.3)
+            subprocess.run(["ip", "link", "set", vcan, "down"], check=True)
+            time.sleep(1.0)
+            subprocess.run(["ip", "link", "set", vcan, "up"], check=True)
+            rc = run.p.wait(timeout=150)
+        finally:
+            run.stop()
+        text = run.output()
+        assert rc in (0, 1) and "Traceback" not in text, text[-3000:]
+        assert f"remnant: bus {vcan} is down" in text and f"bus {vcan} is back up after" in text, text[-3000:]
+        folder = (root / "latest").resolve()
+        assert (folder / "summary.json").exists(), text[-3000:]
+        summary = json.loads((folder / "summary.json").read_text())
+        assert summary["plant"]["unsafe_segments"] == 0, summary["plant"]
+        for name, who in (("log.out", "remnant log"), ("telemetry.log", "remnant telemetry")):
+            out = (folder / name).read_text()
+            assert f"{who}: bus {vcan} is back up after" in out and "Traceback" not in out, (name, out[-2000:])
+        marks = error_frames(folder / "run.blf")
+        frames = sum(1 for _ in can.LogReader(str(folder / "run.blf")))
+        assert len(marks) == 2 and frames > marks[1] + 10, (marks, frames)  # recorded on after the gap
+        print(f"bus down during run: exit {rc}, {summary.get('converged_true', summary.get('converged_node'))} "
+              f"converged, {frames} frames logged, gap at {marks}")
+        ok = True
+    finally:
+        RESULTS.append(("bus down/up during remnant run", ok))

@@ -111,27 +111,37 @@ class BusGap:
         self.who = who
         self.out = out
         self.gaps = 0
-        self.down_seconds = 0.0
+        self.down_seconds = 0.0  # of the gaps that ended
+        self._since: float | None = None  # monotonic start of the open gap
 
     def say(self, text: str) -> None:
         print(f"{self.who}: {text}", file=self.out or sys.stderr, flush=True)
 
+    @property
+    def down(self) -> bool:
+        """True from the bus going down until it was seen back up."""
+        return self._since is not None
+
     def wait(self, why: str, deadline: float = float("inf"), stop=lambda: False,
              socks=()) -> bool:
-        """The bus went down (``why``): wait until it is up again, ``deadline`` (monotonic) or
-        ``stop()``. True when it is back; then the pending error of each of ``socks`` is cleared."""
-        self.gaps += 1
-        t0 = time.monotonic()
-        self.say(f"bus {self.channel} is down ({why}): waiting for it to come back up")
+        """The bus went down (``why``) or is still down: wait until it is up again, ``deadline``
+        (monotonic) or ``stop()``. True when it is back; then the pending error of each of
+        ``socks`` is cleared. A wait cut short leaves the gap open: the next call says when it
+        is back."""
+        now = time.monotonic()
+        if self._since is None:
+            self._since = now
+            self.gaps += 1
+            self.say(f"bus {self.channel} is down ({why}): waiting for it to come back up")
         while not interface_up(self.channel):
             if stop() or time.monotonic() >= deadline:
-                self.down_seconds += time.monotonic() - t0
                 return False
             time.sleep(0.05)
         for s in socks:
             s.getsockopt(socket.SOL_SOCKET, socket.SO_ERROR)  # the ENETDOWN not yet reported
-        dt = time.monotonic() - t0
+        dt = time.monotonic() - self._since
         self.down_seconds += dt
+        self._since = None
         self.say(f"bus {self.channel} is back up after {dt:.1f} s: carrying on")
         return True
 

@@ -166,6 +166,8 @@ class NodeClient:
         import can
 
         while True:
+            if self.gap.down and not self.gap.wait("still", deadline, socks=(self.bus.socket,)):
+                return None
             left = deadline - time.monotonic()
             if left <= 0:
                 return None

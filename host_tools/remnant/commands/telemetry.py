@@ -52,7 +52,7 @@ def run(args):
     import time
 
     from remnant.can.bus import (CAN_EFF_FLAG, CAN_ERR_FLAG, CAN_FRAME, CANFD_BRS, CANFD_FRAME,
-                                 CANFD_MTU, open_bus, recv_records)
+                                 CANFD_MTU, BusGap, is_bus_down, open_bus, recv_records)
     from remnant.cli import CliError
     from remnant.telemetry.bridge import Bridge
     from remnant.telemetry.busload import BusLoad
@@ -96,15 +96,26 @@ def run(args):
 
     try:
         try:
+            gap = BusGap(args.bus, "remnant telemetry")
             while not stop and (end is None or time.monotonic() < end):
-                take(recv_records(bus.socket, 0.2))
+                try:
+                    take(recv_records(bus.socket, 0.2))
+                except OSError as exc:  # the bus went down: say so, wait for it, carry on
+                    if not is_bus_down(exc):
+                        raise
+                    gap.wait(exc.strerror or str(exc), end or float("inf"), lambda: bool(stop),
+                             socks=(bus.socket,))
         except KeyboardInterrupt:
             pass
         # frames received before the stop are still published (a loaded host lags behind)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        while take(recv_records(bus.socket, 0.0)):
-            pass
+        try:
+            while take(recv_records(bus.socket, 0.0)):
+                pass
+        except OSError as exc:
+            if not is_bus_down(exc):
+                raise
     finally:
         bus.shutdown()
     print(f"remnant telemetry: {frames} frames, {pub.sent} LCM messages", file=sys.stderr)
