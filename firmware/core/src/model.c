@@ -356,51 +356,154 @@ int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope
     return 0;
 }
 
+/* rho^-1 works on u = |A| >= 0 with g(u) = rho(A) on side -1 and -rho(A) on side +1, so g is
+ * non-decreasing on both and the answer is the smallest u with g(u) >= T (T = y, resp. -y). */
+static int64_t g_of(const rm_model_t *m, int32_t u, int reset_sign)
+{
+    const int32_t y = rho_y(m, reset_sign < 0 ? u : -u, reset_sign);
+    return reset_sign < 0 ? y : -(int64_t)y;
+}
+
+/* g at grid node j (u_j = -A_max + j 2 A_max / (n - 1) >= pos of 0), from four table entries, no
+ * position rounding: only the search's guide (every answer is checked with g_of). The node's
+ * Everett values are exact there: E(node, -A_max) = F[j][0], E(node j, 0) and E(0, node k) are
+ * bilinear along the 0 position (Z, fz) minus the diagonal term of cell Z. */
+static int64_t node_g(const rm_model_t *m, unsigned j, int reset_sign, unsigned Z, int32_t fz)
+{
+    const rm_table_t *t = m->table;
+    const int64_t dq = (rm_table_at(t, Z + 1U, Z) * (((int64_t)fz * (POS_ONE - fz)) >> 2)) >> 30;
+    int64_t rn;
+    if (reset_sign < 0) { /* -E_tot + 2 E(A, -A_max) - 2 E(A, 0) */
+        const int64_t e0 = rm_table_at(t, j, Z) + ((((int64_t)rm_table_at(t, j, Z + 1U) - rm_table_at(t, j, Z)) * fz) >> 16) - dq;
+        rn = -(int64_t)total(t) + 2 * (int64_t)rm_table_at(t, j, 0U) - 2 * e0;
+    } else { /* node k = n-1-j: E_tot - 2 E(A_max, A) + 2 E(0, A) */
+        const unsigned k = RM_MODEL_LEVELS - 1U - j;
+        const int64_t e0 = rm_table_at(t, Z, k) + ((((int64_t)rm_table_at(t, Z + 1U, k) - rm_table_at(t, Z, k)) * fz) >> 16) - dq;
+        rn = (int64_t)total(t) - 2 * (int64_t)rm_table_at(t, RM_MODEL_LEVELS - 1U, k) + 2 * e0;
+    }
+    const int32_t y = norm_to_y(m, rm_sat32(rn));
+    return reset_sign < 0 ? y : -(int64_t)y;
+}
+
+/* u of grid node j, rounded, within [0, A_max]. */
+static int32_t node_u(const rm_table_t *t, unsigned j)
+{
+    const int64_t v = ((int64_t)j * 2 * t->a_max + (RM_MODEL_LEVELS - 1) / 2) / (RM_MODEL_LEVELS - 1) - t->a_max;
+    return (int32_t)(v < 0 ? 0 : (v > t->a_max ? t->a_max : v));
+}
+
+/* The first guess: the grid cell holding T from the nodes' g (a bisection on node_g), then
+ * linear inside it (exact for a cell beyond the one of 0, where rho is linear in A: the
+ * diagonal terms of E(A, -A_max) and E(A, 0) cancel). g0 = g(0). */
+static int32_t first_guess(const rm_model_t *m, int64_t T, int reset_sign, int64_t g0)
+{
+    const rm_table_t *t = m->table;
+    unsigned Z;
+    int32_t fz;
+    split(pos_of(t, 0), &Z, &fz);
+    const unsigned jmin = reset_sign < 0 ? Z + 1U : RM_MODEL_LEVELS - 1U - Z; /* first node with u > 0 */
+    unsigned lo = jmin - 1U, hi = RM_MODEL_LEVELS - 1U; /* gl = g(lo) < T <= gh = g(hi) */
+    int64_t gl = g0, gh = node_g(m, hi, reset_sign, Z, fz);
+    if (gh < T) {
+        return t->a_max;
+    }
+    while (hi - lo > 1U) {
+        const unsigned mid = lo + (hi - lo) / 2U;
+        const int64_t gm = node_g(m, mid, reset_sign, Z, fz); /* mid > lo >= jmin - 1 */
+        if (gm < T) {
+            lo = mid;
+            gl = gm;
+        } else {
+            hi = mid;
+            gh = gm;
+        }
+    }
+    const int32_t u0 = lo < jmin ? 0 : node_u(t, lo), u1 = node_u(t, hi);
+    if (gh <= gl || u1 <= u0) {
+        return u1;
+    }
+    /* (T - gl) < 2^23, u1 - u0 < 2^23: the product < 2^46 */
+    const int64_t c = u0 + ((T - gl) * (u1 - u0) + (gh - gl) - 1) / (gh - gl);
+    return (int32_t)(c < 0 ? 0 : (c > t->a_max ? t->a_max : c));
+}
+
 int rm_model_rho_inv(const rm_model_t *m, int32_t y, int reset_sign, int32_t *A)
 {
     if (A == NULL || !side_ok(m, 0, reset_sign)) {
         return -RM_ERR_INVALID_ARGUMENT;
     }
-    const rm_table_t *t = m->table;
-    /* Compare in the normalized domain: rho(A) >= y  <=>  rho_norm(A) >= yn (gain > 0). */
-    if (reset_sign < 0) {
-        int32_t lo = 0, hi = t->a_max;
-        if (rho_y(m, 0, -1) >= y) {
-            *A = 0;
-            return 0;
-        }
-        if (rho_y(m, hi, -1) < y) {
-            *A = hi;
-            return 0;
-        }
-        while (hi - lo > 1) { /* rho(lo) < y <= rho(hi) */
-            const int32_t mid = lo + (hi - lo) / 2;
-            if (rho_y(m, mid, -1) >= y) {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        *A = hi;
-        return 0;
-    }
-    int32_t lo = -t->a_max, hi = 0;
-    if (rho_y(m, 0, 1) <= y) {
+    const int32_t a_max = m->table->a_max;
+    const int64_t T = reset_sign < 0 ? y : -(int64_t)y;
+    const int64_t g0 = g_of(m, 0, reset_sign);
+    if (g0 >= T) {
         *A = 0;
         return 0;
     }
-    if (rho_y(m, lo, 1) > y) {
-        *A = lo;
-        return 0;
+    /* Bracket g(lo) < T <= g(hi) from the guess: its value, a model-slope step if it is not at
+     * the crossing, then outwards in doubling steps (bounded by 0, where g < T, and A_max). */
+    int32_t c = first_guess(m, T, reset_sign, g0);
+    int32_t lo = 0, hi = a_max;
+    int64_t gc = g_of(m, c, reset_sign);
+    for (int newton = 0; newton < 2; newton++) {
+        const int32_t nb = gc >= T ? c - 1 : c + 1; /* the neighbour towards the crossing */
+        if (c == (gc >= T ? 0 : a_max)) {
+            break;
+        }
+        const int64_t gn = g_of(m, nb, reset_sign);
+        if ((gc >= T) != (gn >= T)) { /* found: c and nb straddle T */
+            lo = gc >= T ? nb : c;
+            hi = gc >= T ? c : nb;
+            *A = reset_sign < 0 ? hi : -hi;
+            return 0;
+        }
+        int32_t sl = 0, da = 0;
+        if (rm_model_drho(m, reset_sign < 0 ? nb : -nb, reset_sign, &sl) < 0 || sl <= 0 ||
+            rm_div_round((T - gn) * ((int64_t)1 << (RM_SLOPE_FRAC_BITS - RM_Y_FRAC_BITS + RM_VOLT_FRAC_BITS)), sl, 1,
+                         &da) < 0) {
+            c = nb;
+            gc = gn;
+            break;
+        }
+        const int64_t next = (int64_t)nb + da;
+        c = (int32_t)(next < 0 ? 0 : (next > a_max ? a_max : next));
+        gc = c == nb ? gn : g_of(m, c, reset_sign);
     }
-    while (hi - lo > 1) { /* rho(lo) <= y < rho(hi) */
-        const int32_t mid = lo + (hi - lo) / 2;
-        if (rho_y(m, mid, 1) <= y) {
-            lo = mid;
-        } else {
-            hi = mid;
+    int64_t step = 1;
+    if (gc >= T) {
+        hi = c;
+        for (;;) { /* down: g(0) < T ends it */
+            const int32_t p = hi - step <= 0 ? 0 : (int32_t)(hi - step);
+            if (p == 0 || g_of(m, p, reset_sign) < T) {
+                lo = p;
+                break;
+            }
+            hi = p;
+            step *= 2;
+        }
+    } else {
+        lo = c;
+        for (;;) { /* up: to A_max at most */
+            const int32_t p = lo + step >= a_max ? a_max : (int32_t)(lo + step);
+            if (g_of(m, p, reset_sign) >= T) {
+                hi = p;
+                break;
+            }
+            if (p == a_max) { /* out of the reachable range: the end of the side */
+                *A = reset_sign < 0 ? a_max : -a_max;
+                return 0;
+            }
+            lo = p;
+            step *= 2;
         }
     }
-    *A = lo;
+    while (hi - lo > 1) { /* g(lo) < T <= g(hi) */
+        const int32_t mid = lo + (hi - lo) / 2;
+        if (g_of(m, mid, reset_sign) >= T) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    *A = reset_sign < 0 ? hi : -hi;
     return 0;
 }

@@ -378,6 +378,59 @@ static void test_rho_unlearned_from_drive(void **st)
     assert_int_equal(rm_model_rho_unlearned(&m, 0, -1, NULL), -RM_ERR_INVALID_ARGUMENT);
 }
 
+/* The former rho^-1: integer bisection over rm_model_rho (the definition: smallest |A| reaching y). */
+static int32_t rho_inv_bisect(const rm_model_t *m, int32_t y, int s)
+{
+    int32_t lo = s < 0 ? 0 : -m->table->a_max, hi = s < 0 ? m->table->a_max : 0, v;
+    rm_model_rho(m, s < 0 ? lo : hi, s, &v);
+    if (s < 0 ? v >= y : v <= y) return s < 0 ? lo : hi;
+    rm_model_rho(m, s < 0 ? hi : lo, s, &v);
+    if (s < 0 ? v < y : v > y) return s < 0 ? hi : lo;
+    while (hi - lo > 1) {
+        const int32_t mid = lo + (hi - lo) / 2;
+        rm_model_rho(m, mid, s, &v);
+        if (s < 0) {
+            if (v >= y) hi = mid; else lo = mid;
+        } else {
+            if (v <= y) lo = mid; else hi = mid;
+        }
+    }
+    return s < 0 ? hi : lo;
+}
+
+/* rho^-1 (guess from the grid cell, model-slope step, doubling bracket, bisection) gives the
+ * bisection's answer to the LSB: 4 tables, both sides, calibration and learned gains, targets
+ * across and beyond the range and right at reachable values. */
+static void test_rho_inv_equals_bisection(void **st)
+{
+    (void)st;
+    const rm_table_t *tabs[] = {&tu, &tg, &tuh, &tgh};
+    const int32_t gains[] = {RM_GAIN_ONE, RM_GAIN_ONE * 4 / 5, RM_GAIN_ONE * 6 / 5};
+    long n = 0;
+    for (int w = 0; w < 4; w++) {
+        for (int gi = 0; gi < 3; gi++) {
+            rm_model_t m;
+            rm_model_init(&m, tabs[w], gains[gi], gi == 2 ? RM_Y_ONE / 20 : 0);
+            m.learn.gain = gi == 1 ? RM_GAIN_ONE * 5 / 4 : RM_GAIN_ONE;
+            for (int k = 0; k < 600; k++) {
+                const int s = (k & 1) ? 1 : -1;
+                int32_t y = (int32_t)((urand() * 2.6 - 1.3) * RM_Y_ONE);
+                if (k % 3 == 0) { /* a value the curve takes, or one LSB off it */
+                    rm_model_rho(&m, -s * (int32_t)(urand() * tabs[w]->a_max), s, &y);
+                    y += (k % 9) / 3 - 1;
+                }
+                int32_t a = 0;
+                assert_int_equal(rm_model_rho_inv(&m, y, s, &a), 0);
+                const int32_t ref = rho_inv_bisect(&m, y, s);
+                if (a != ref) printf("table %d gain %d s %d y %d: %d, bisection %d\n", w, gi, s, y, a, ref);
+                assert_int_equal(a, ref);
+                n++;
+            }
+        }
+    }
+    assert_true(n == 4 * 3 * 600);
+}
+
 static void test_gain_offset(void **st)
 {
     (void)st;
@@ -398,6 +451,7 @@ int main(void)
         cmocka_unit_test(test_vs_sim_relay_grid),   cmocka_unit_test(test_wiping_out_and_reset),
         cmocka_unit_test(test_depth_bound_merge),   cmocka_unit_test(test_rho_drho_inv),
         cmocka_unit_test(test_gain_offset),         cmocka_unit_test(test_rho_unlearned_from_drive),
+        cmocka_unit_test(test_rho_inv_equals_bisection),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
