@@ -3,6 +3,17 @@ sweep of the neighbour coupling c, judged by the plant's truth (run inside tests
 
     tests/e2e/vm/run .venv/bin/python bench/host/bench_coupling.py [--nodes 1] [--amplifiers 8]
         [--couplings 0,0.02,0.05,0.10,0.15,0.30] [--noise 1e-4] [--json out.json]
+        [--drive-mode independent|mirror] [--coupling-estimate C] [--settle-us US]
+
+``--drive-mode mirror`` (needs ``--amplifiers 256``) sets the node parameters drive_mode = MIRROR,
+layout_rows x layout_cols = the plant's grid (16 x 16), coupling = the plant's c (or
+``--coupling-estimate``; the node refuses 4c >= 1, so c = 0.30 is inverted with 0.2499) and
+settle_us (the barrier's margin for the bus's skew, default 20000 us in mirror mode: 18 drive frames of a phase are 3 ms of bus
+time at 256 channels, the rest is a loaded host's scheduling) and
+status_each_iteration = 0 (status frames would delay the drive frames of the next phase): every
+channel in one synchronised whole-mirror pulse per iteration (docs/coupling.md). Its rows add
+the node's mirror_iterations and mirror_clamped. The node binary is $REMNANT_NODE (default
+build/firmware/port/linux/remnant-node).
 
 Per c: one run of the node(s) (256 channels each, law safe_secant, the node's defaults: tol
 1e-3, max_iter 20, slew 100 V/ms; --amplifiers channels driven at once) against ``remnant plant
@@ -68,8 +79,24 @@ def targets_of(channels: int) -> np.ndarray:
     return zernike_map(2, 0, rows, cols, amplitude=0.1, offset=0.1)
 
 
+C_EST_MAX = 0.2499  # the node's coupling parameter: 4c < 1
+
+
+def set_mirror(c, node: int, coupling: float, settle_us: int) -> None:
+    """The node parameters of the MIRROR drive on the plant's layout."""
+    rows, cols = grid_shape(CHANNELS)
+    c.set_param(node, "drive_mode", 1)
+    c.set_param(node, "layout_rows", rows)
+    c.set_param(node, "layout_cols", cols)
+    c.set_param(node, "coupling", min(coupling, C_EST_MAX))
+    c.set_param(node, "settle_us", settle_us)
+    # status on stops only: a ChannelStatus per channel per iteration is 37 frames (6 ms) on the
+    # bus among the drive frames of the next phases, which would arrive after the node's barrier
+    c.set_param(node, "status_each_iteration", 0)
+
+
 def run_once(bus_name: str, tmp: Path, coupling: float, noise: float, nodes: tuple, amplifiers: int | None,
-             law: str, timeout_s: float, seed: int) -> dict:
+             law: str, timeout_s: float, seed: int, mirror: dict | None = None) -> dict:
     truth_path, summary = tmp / "truth.csv", tmp / "plant.json"
     truth_path.unlink(missing_ok=True)
     plant = h.start_plant(bus_name, tmp / "plant.log", nodes=nodes, channels=CHANNELS, extra=[
@@ -87,6 +114,9 @@ def run_once(bus_name: str, tmp: Path, coupling: float, noise: float, nodes: tup
         try:
             c = NodeClient(bus, channel_name=bus_name, proto=p, timeout=1.0)
             for n in nodes:
+                if mirror is not None:
+                    est = coupling if mirror["estimate"] is None else mirror["estimate"]
+                    set_mirror(c, n, est, mirror["settle_us"])
                 c.command(n, "SELECT_LAW", law=LAWS[law])
                 c.set_targets(n, list(enumerate(float(v) for v in targets)))
             tol = c.get_param(nodes[0], "tol", 0)
@@ -102,6 +132,8 @@ def run_once(bus_name: str, tmp: Path, coupling: float, noise: float, nodes: tup
                         idle.add(d.node)
             wall = time.monotonic() - t0
             status = {n: c.query(n, 0, 0, timeout=2.0) for n in nodes}
+            mirror_its = [int(c.get_param_raw(n, "mirror_iterations")) for n in nodes] if mirror else [0]
+            clamped = sum(int(c.get_param_raw(n, "mirror_clamped")) for n in nodes) if mirror else 0
         finally:
             bus.shutdown()
         for pr in reversed(node_procs):
@@ -127,7 +159,9 @@ def run_once(bus_name: str, tmp: Path, coupling: float, noise: float, nodes: tup
             "unreachable": reasons[StopReason.UNREACHABLE], "other": total - known,
             "iterations_median": float(np.median(iters)), "iterations_max": int(max(iters)),
             "true_error_median": float(np.median(err)), "true_error_max": float(err.max()), "band": band,
-            "wall_s": wall, "unsafe_segments": plant_summary["unsafe_segments"]}
+            "wall_s": wall, "unsafe_segments": plant_summary["unsafe_segments"],
+            "drive_mode": "mirror" if mirror else "independent", "mirror_iterations": max(mirror_its),
+            "mirror_clamped": clamped}
 
 
 # ---------------------------------------------------------------------- the double-precision study
@@ -279,6 +313,13 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1, help="plant seed (1)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds a run may take (300)")
     ap.add_argument("--json", type=Path, help="write the rows as JSON to this file")
+    ap.add_argument("--drive-mode", choices=("independent", "mirror"), default="independent",
+                    help="the node's drive_mode (independent); mirror needs --amplifiers 256")
+    ap.add_argument("--coupling-estimate", type=float, default=None,
+                    help="mirror: the coupling fraction c the node inverts, 0 <= c < 0.25 (default: the plant's c, "
+                         "at most 0.2499)")
+    ap.add_argument("--settle-us", type=int, default=None,
+                    help="mirror: the node's settle_us in microseconds, the barrier's margin for the bus's skew (20000)")
     ap.add_argument("--study", action="store_true",
                     help="the double-precision study of the schedules (no CAN; see the module doc)")
     args = ap.parse_args()
@@ -289,19 +330,35 @@ def main() -> int:
             args.json.write_text(json.dumps(rows, indent=1))
         return 0
     nodes = tuple(range(args.nodes))
+    mirror = None
+    if args.drive_mode == "mirror":
+        if args.amplifiers != CHANNELS:
+            ap.error(f"--drive-mode mirror needs --amplifiers {CHANNELS} (every channel driven at once)")
+        if args.coupling_estimate is not None and not 0.0 <= args.coupling_estimate <= C_EST_MAX:
+            ap.error(f"--coupling-estimate must be in [0, {C_EST_MAX}] (the node refuses 4c >= 1)")
+        settle = 20000 if args.settle_us is None else args.settle_us
+        if settle < 0:
+            ap.error("--settle-us must be >= 0")
+        mirror = {"estimate": args.coupling_estimate, "settle_us": settle}
     rows = []
     print(f"coupled mirror: {len(nodes)} x {CHANNELS} channels, law {args.law}, noise {args.noise:g}, "
-          f"amplifiers {args.amplifiers or 'node default'}, paced CAN FD 1/5 Mbit/s, time-true coupling")
+          f"amplifiers {args.amplifiers or 'node default'}, paced CAN FD 1/5 Mbit/s, time-true coupling, "
+          f"drive {args.drive_mode}" + (f" (settle {mirror['settle_us']} us, c estimate "
+                                       f"{'= c' if mirror['estimate'] is None else mirror['estimate']})"
+                                       if mirror else ""))
     print(f"{'c':>5} | {'conv node':>9} | {'conv truth':>10} | {'cap':>4} | {'unreach':>7} | {'other':>5} | "
-          f"{'it med':>6} | {'it max':>6} | {'true|e| med':>11} | {'true|e| max':>11} | {'wall s':>6} | unsafe")
+          f"{'it med':>6} | {'it max':>6} | {'true|e| med':>11} | {'true|e| max':>11} | {'wall s':>6} | unsafe | "
+          f"mirror its | clamped")
     with tempfile.TemporaryDirectory() as d:
         for cpl in couplings:
-            r = run_once(args.bus, Path(d), cpl, args.noise, nodes, args.amplifiers, args.law, args.timeout, args.seed)
+            r = run_once(args.bus, Path(d), cpl, args.noise, nodes, args.amplifiers, args.law, args.timeout, args.seed,
+                         mirror)
             rows.append(r)
             print(f"{cpl:5.2f} | {r['converged_node']:9d} | {r['converged_truth']:10d} | {r['iteration_cap']:4d} | "
                   f"{r['unreachable']:7d} | {r['other']:5d} | {r['iterations_median']:6.1f} | "
                   f"{r['iterations_max']:6d} | {r['true_error_median']:11.2e} | {r['true_error_max']:11.2e} | "
-                  f"{r['wall_s']:6.1f} | {r['unsafe_segments']}", flush=True)
+                  f"{r['wall_s']:6.1f} | {r['unsafe_segments']:6d} | {r['mirror_iterations']:10d} | "
+                  f"{r['mirror_clamped']}", flush=True)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0
