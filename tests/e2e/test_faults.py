@@ -5,8 +5,13 @@ run, the bus down and up, 3 000 forged measurements. Each checks: the node does 
 fault is visible (NodeError with its code, the channel's fault_cause by GET_PARAM, the refusal
 of START, the heartbeat), nothing is driven by what should be refused, and it recovers
 (CLEAR_FAULT + START converges) once the fault is gone. A summary line is printed at the end.
-Not here: frames dropped / duplicated / reordered / corrupted between node and plant (a relay
-process in the middle), unsafe-segment counts from the plant's --summary-json."""
+Then the host side: `remnant status` and `remnant run` naming a second sender of one node's
+heartbeat, `remnant run --log --telemetry` with the bus down for 1 s, and the faulty link: the
+node on vcan0, the plant on vcan1 and `python -m remnant.relay` between them dropping,
+duplicating, reordering or corrupting a share of the drive and measurement frames (each: the
+plant's unsafe_segments 0, recovery once the link is sound, the log on vcan0 holding every frame
+the relay took from or put on it). The summary line: faults tried, survived, unsafe segments,
+link faults the node could not see, and the fuzz figures of the last bench/fuzz/run-long."""
 from __future__ import annotations
 
 import os
@@ -14,6 +19,7 @@ import random
 import signal
 import struct
 import time
+from collections import Counter
 
 import can
 import numpy as np
@@ -30,6 +36,8 @@ pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
 
 CH = 16
 RESULTS: list[tuple[str, bool]] = []
+UNSAFE: list[int] = []  # the plant's unsafe_segments of every run that reported them
+INVISIBLE: list[str] = []  # link faults the node survived without seeing them
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -37,7 +45,23 @@ def summary():
     yield
     survived = sum(ok for _, ok in RESULTS)
     print(f"\nfault suite: {len(RESULTS)} faults tried, {survived} survived "
-          f"({', '.join(n for n, ok in RESULTS if ok)})")
+          f"({', '.join(n for n, ok in RESULTS if ok)}); unsafe segments {sum(UNSAFE)} "
+          f"(plant summaries of {len(UNSAFE)} runs)"
+          + (f"; not visible to the node: {', '.join(INVISIBLE)}" if INVISIBLE else "")
+          + f"; fuzz: {fuzz_figures()}")
+
+
+FUZZ_SUMMARY = h.ROOT / "build-fuzz-long" / "summary.txt"
+
+
+def fuzz_figures() -> str:
+    """Executions and findings per target of the last bench/fuzz/run-long (its summary file)."""
+    try:
+        lines = FUZZ_SUMMARY.read_text().split("\n")
+    except OSError:
+        return f"not run ({FUZZ_SUMMARY} absent: bench/fuzz/run-long writes it)"
+    rows = [ln.split() for ln in lines if " executions " in ln]
+    return ", ".join(f"{r[0]} {int(r[1]):,} executions {r[5]} findings" for r in rows) or "no figures"
 
 
 @pytest.fixture(scope="module")
@@ -512,6 +536,7 @@ def test_bus_down_and_up_during_remnant_run(vcan, tmp_path):
         folder = (root / "latest").resolve()
         assert (folder / "summary.json").exists(), text[-3000:]
         summary = json.loads((folder / "summary.json").read_text())
+        UNSAFE.append(summary["plant"]["unsafe_segments"])
         assert summary["plant"]["unsafe_segments"] == 0, summary["plant"]
         for name, who in (("log.out", "remnant log"), ("telemetry.log", "remnant telemetry")):
             out = (folder / name).read_text()
@@ -524,3 +549,92 @@ def test_bus_down_and_up_during_remnant_run(vcan, tmp_path):
         ok = True
     finally:
         RESULTS.append(("bus down/up during remnant run", ok))
+
+
+PLANT_BUS = os.environ.get("REMNANT_VCAN2", "vcan1")
+#: (fault, share, direction): the relay's faults between the node (vcan0) and the plant (vcan1);
+#: corruption only towards the node: a corrupted drive frame would be the relay's voltage, not
+#: the node's (the CAN CRC stops it on a real bus); the node must survive any measurement.
+VISIBLE_TO_NODE = {"drop", "duplicate"}
+LINK_FAULTS = [("drop", 0.1, "both"), ("duplicate", 0.2, "both"), ("reorder", 0.3, "both"),
+               ("corrupt", 0.5, "node")]
+
+
+def log_frames(path, proto) -> Counter:
+    """Frames of a python-can log by message name ('error' for error frames), and NodeError codes."""
+    out = Counter()
+    for m in can.LogReader(str(path)):
+        if m.is_error_frame:
+            out["error"] += 1
+            continue
+        name = proto.name_of(m.arbitration_id) if not m.is_extended_id else None
+        out[name] += 1
+        if name == "NodeError":
+            out[("NodeError", proto.decode(m, scaling=False).signals["Code"])] += 1
+    return out
+
+
+@pytest.mark.parametrize("fault,share,to", LINK_FAULTS, ids=[f[0] for f in LINK_FAULTS])
+def test_faulty_link_between_node_and_plant(vcan, tmp_path, table, procs, client, fault, share, to):
+    """The node on vcan0, the plant on vcan1, a relay between them faulting a share of the
+    DriveSegments / Measurements: the node survives, the plant sees no unsafe segment, the fault
+    shows (NodeErrors or faulted channels or extra iterations), every channel converges once the
+    link is sound again (SIGUSR1 to the relay, CLEAR_FAULT + START), and the log on vcan0 holds
+    every drive frame the relay took and every measurement it delivered."""
+    import json
+
+    ok = False
+    try:
+        plant_json, relay_json, blf = tmp_path / "plant.json", tmp_path / "relay.json", tmp_path / "run.blf"
+        plant = h.start_plant(PLANT_BUS, tmp_path / "plant.log", nodes=(0,), channels=CH,
+                              extra=["--summary-json", str(plant_json)])
+        procs.append(plant)
+        relay = h.Proc("relay", [h.PYTHON, "-m", "remnant.relay", "--node-bus", vcan, "--plant-bus", PLANT_BUS,
+                                 f"--{fault}", str(share), "--faults-to", to, "--summary-json", str(relay_json)],
+                       tmp_path / "relay.log")
+        procs.append(relay)
+        relay.wait_for_line("remnant relay ready")
+        lg = h.start_logger(vcan, blf, tmp_path / "log.out")
+        procs.append(lg)
+        node = h.start_node(vcan, tmp_path / "node.log", node=0, channels=CH, table=table, amplifiers=4)
+        procs.append(node)
+        client.set_param(0, "timeout_us", 300_000)  # a lost answer costs 0.3 s, not 1 s
+        targets(client)
+        client.command(0, "START")
+        faulty = converge(client, timeout=90)
+        assert node.alive(), node.output()[-2000:]
+        os.kill(relay.pid, signal.SIGUSR1)  # the link is sound again
+        time.sleep(0.2)
+        rows = recover(client)
+        assert all_converged(rows), rows
+        assert node.alive() and plant.alive() and relay.alive()
+        time.sleep(0.3)  # the last frames reach the logger
+        for p in (node, lg, relay, plant):
+            p.stop()
+        summary, counts = json.loads(plant_json.read_text()), json.loads(relay_json.read_text())
+        UNSAFE.append(summary["unsafe_segments"])
+        assert summary["unsafe_segments"] == 0, summary
+        faulted = counts["to_plant"].get(fault, 0) + counts["to_node"].get(fault, 0)
+        assert faulted > 0, counts
+        logged = log_frames(blf, client.p)
+        errors = {k[1]: v for k, v in logged.items() if isinstance(k, tuple)}
+        n_faulted = sum(r["state"] == ChannelState.FAULT for r in faulty)
+        # dropped and duplicated frames show as NodeErrors / faults; a reordered frame is still
+        # matched by its Seq and a flipped bit in a remnant is a plausible reading: the node has
+        # nothing to flag (no end-to-end check on the wire; the bus CRC is the protection)
+        if fault in VISIBLE_TO_NODE:
+            assert errors or n_faulted, (errors, faulty)
+        elif not (errors or n_faulted):
+            INVISIBLE.append(fault)
+        # nothing missing from the log: every drive frame the relay read on vcan0, every frame it put there
+        assert logged["DriveSegments"] == counts["to_plant"]["DriveSegments"], (logged, counts)
+        assert logged["Measurements"] == counts["to_node"]["sent"], (logged, counts)
+        names = {int(k): Error(k).name for k in errors}
+        print(f"link {fault} {share:g} ({to}): relay {faulted} faulted of "
+              f"{counts['to_plant'].get('DriveSegments', 0)} drive + {counts['to_node'].get('Measurements', 0)} "
+              f"measurement frames; NodeErrors {[(names[k], v) for k, v in errors.items()]}; "
+              f"faulted channels {n_faulted}; unsafe 0; "
+              f"{logged['DriveSegments'] + logged['Measurements']} frames logged")
+        ok = True
+    finally:
+        RESULTS.append((f"link {fault}", ok))
