@@ -133,6 +133,7 @@ static int busy(void)
     for (int i = 0; i < NCH; i++) {
         const uint8_t st = core.ch[i].state;
         if (st != RM_STATE_HOLD && st != RM_STATE_IDLE && st != RM_STATE_FAULT) return 1;
+        if (core.ch[i].v_now != 0) return 1; /* a ramp back to 0 V still due */
     }
     return core.mirror.active;
 }
@@ -325,6 +326,79 @@ static void test_default_and_c0(void **st)
     assert_int_equal(mo.converged_truth, NCH);
 }
 
+/* Ticks without measurements until the group is in `phase` with its segments out. */
+static uint32_t until_phase(uint8_t phase)
+{
+    rm_segment_t segs[64];
+    uint32_t now = 0;
+    while (!(core.mirror.phase == phase && core.mirror.emitted)) {
+        const int n = rm_core_tick(&core, now, segs, 64);
+        assert_true(n >= 0);
+        for (int k = 0; k < n; k++) P.v[segs[k].channel] = ts_v(segs[k].voltage);
+        now += 100U;
+        assert_true(now < 1000000U);
+    }
+    return now;
+}
+
+/* STOP in the reset phase and ABORT in the pulse phase: the group dissolves, every channel is
+ * brought back to 0 V (none is left at -A_max or at its pulse), nothing runs on. */
+static void test_stop_and_abort_mid_phase(void **st)
+{
+    (void)st;
+    for (int op = 0; op < 2; op++) {
+        init_core(NCH);
+        set_mirror(0.1);
+        set_targets();
+        plant_init(0.1, 5);
+        assert_int_equal(cmd(RM_OP_START, 0, 0, 0, 0), 0);
+        until_phase(op == 0 ? 1 : 3);
+        assert_true(core.ch[0].v_now != 0);
+        assert_int_equal(cmd(op == 0 ? RM_OP_STOP : RM_OP_ABORT, 0, 0, 0, 0), 0);
+        run(SIGMA);
+        assert_int_equal(core.mirror.active, 0);
+        for (int i = 0; i < NCH; i++) {
+            assert_int_equal(core.ch[i].v_now, 0);
+            assert_true(P.v[i] == 0.0);
+            assert_int_equal(core.ch[i].stop_reason, RM_STOP_STOPPED);
+        }
+    }
+}
+
+/* A channel whose reading never comes faults alone (MEASUREMENT_TIMEOUT) and leaves the group;
+ * the others converge. */
+static void test_lost_reading_faults_one(void **st)
+{
+    (void)st;
+    init_core(NCH);
+    set_mirror(0.1);
+    set_targets();
+    plant_init(0.1, 9);
+    assert_int_equal(cmd(RM_OP_SET_PARAM, 0, 0, RM_PARAM_TIMEOUT_US, 50000), 0);
+    assert_int_equal(cmd(RM_OP_START, 0, 0, 0, 0), 0);
+    rm_segment_t segs[64];
+    uint32_t now = 0;
+    while (busy()) {
+        const int n = rm_core_tick(&core, now, segs, 64);
+        assert_true(n >= 0);
+        for (int k = 0; k < n; k++) P.v[segs[k].channel] = ts_v(segs[k].voltage);
+        for (int i = 0; i < NCH; i++) ts_ref_apply(&P.ch[i], P.v[i] + P.c * neighbours(P.v, i));
+        for (int k = 0; k < n; k++) {
+            if (segs[k].measure && segs[k].channel != 17) {
+                const int32_t y = ts_qy(truth(segs[k].channel) + SIGMA * gauss(&P.rng));
+                assert_int_equal(rm_core_on_measurement(&core, now, segs[k].channel, y), 0);
+            }
+        }
+        now += 100U;
+        assert_true(now < 20000000U);
+    }
+    assert_int_equal(core.ch[17].state, RM_STATE_FAULT);
+    assert_int_equal(core.ch[17].fault_cause, -RM_ERR_MEASUREMENT_TIMEOUT);
+    int converged = 0;
+    for (int i = 0; i < NCH; i++) converged += core.ch[i].stop_reason == RM_STOP_CONVERGED;
+    assert_int_equal(converged, NCH - 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -335,6 +409,8 @@ int main(void)
         cmocka_unit_test(test_converges_c010),
         cmocka_unit_test(test_converges_c015),
         cmocka_unit_test(test_without_inversion_worse),
+        cmocka_unit_test(test_stop_and_abort_mid_phase),
+        cmocka_unit_test(test_lost_reading_faults_one),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
