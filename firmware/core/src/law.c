@@ -42,16 +42,6 @@ int rm_law_params_check(const rm_law_params_t *p, int32_t a_max)
     return 0;
 }
 
-int32_t rm_law_side_lo(const rm_law_state_t *s, int32_t a_max) { return s->reset_sign < 0 ? 0 : -a_max; }
-int32_t rm_law_side_hi(const rm_law_state_t *s, int32_t a_max) { return s->reset_sign < 0 ? a_max : 0; }
-
-int32_t rm_law_clamp_side(const rm_law_state_t *s, int32_t a_max, int64_t a)
-{
-    const int64_t lo = rm_law_side_lo(s, a_max);
-    const int64_t hi = rm_law_side_hi(s, a_max);
-    return (int32_t)(a < lo ? lo : (a > hi ? hi : a));
-}
-
 int rm_law_first_a0(const rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t *a)
 {
     (void)m;

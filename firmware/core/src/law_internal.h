@@ -47,9 +47,15 @@ extern const rm_law_ops_t rm_law_safe_secant_ops;
 
 /* Shared helpers (law.c). */
 /* The reachable side of the reset sign: [0, A_max] for -1, [-A_max, 0] for +1. */
-int32_t rm_law_side_lo(const rm_law_state_t *s, int32_t a_max);
-int32_t rm_law_side_hi(const rm_law_state_t *s, int32_t a_max);
-int32_t rm_law_clamp_side(const rm_law_state_t *s, int32_t a_max, int64_t a);
+/* (inline: every law step clamps) */
+static inline int32_t rm_law_side_lo(const rm_law_state_t *s, int32_t a_max) { return s->reset_sign < 0 ? 0 : -a_max; }
+static inline int32_t rm_law_side_hi(const rm_law_state_t *s, int32_t a_max) { return s->reset_sign < 0 ? a_max : 0; }
+static inline int32_t rm_law_clamp_side(const rm_law_state_t *s, int32_t a_max, int64_t a)
+{
+    const int64_t lo = rm_law_side_lo(s, a_max);
+    const int64_t hi = rm_law_side_hi(s, a_max);
+    return (int32_t)(a < lo ? lo : (a > hi ? hi : a));
+}
 /* first(): a0, mirrored for reset sign +1 (BASELINE, NEWTON, SECANT). */
 int rm_law_first_a0(const rm_law_state_t *s, const rm_law_params_t *p, const rm_model_t *m, int32_t *a);
 /* Model-slope (Newton) candidate A - e / rho'(A); -1 if the slope is not usable. */

@@ -56,7 +56,8 @@ int rm_learn_observe(struct rm_model *m, int32_t A, int reset_sign, int32_t y)
     }
     /* least squares: the residual sum is syy - g sxy (g <= 2^17: the product < 2^56) */
     const int64_t resid = l->syy - rm_shr_round64((int64_t)g * l->sxy, RM_GAIN_FRAC_BITS);
-    if (resid <= l->syy / FIT_RATIO) {
+    /* resid <= syy / FIT_RATIO (syy >= 0, floor) without a 64-bit division: |resid| < 2^42 */
+    if (resid * FIT_RATIO <= l->syy) {
         l->gain = g;
     }
     return 0;
