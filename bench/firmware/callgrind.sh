@@ -38,7 +38,7 @@ for law in 0 1 2 3; do
     printf "| %-49s | %12s | %6s | %8s | %5s |\n" "law step rm_law_update: ${names[$law]}" "$ir" "$calls" "$(per_call "$ir" "$calls")" "300"
 done
 read -r ir calls < <(count rm_law_begin law 3)
-printf "| %-49s | %12s | %6s | %8s | %5s |\n" "safe secant seed rm_law_begin (rho^-1 bisection)" "$ir" "$((calls > 0 ? 400 : 0))" "$(per_call "$ir" 400)" "-"
+printf "| %-49s | %12s | %6s | %8s | %5s |\n" "safe secant seed rm_law_begin (rho^-1, START)" "$ir" "$((calls > 0 ? 400 : 0))" "$(per_call "$ir" 400)" "-"
 out="$TMP/tick.out"
 line=$(valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect=rm_core_tick "$DRV" tick 2>/dev/null | awk '/^calls/')
 ticks=$(echo "$line" | awk '{print $2}'); segs=$(echo "$line" | awk '{print $4}')
