@@ -141,6 +141,7 @@ class DemoConfig:
     measurement_timeout_ms: float | None = None  # the node's measurement timeout; None keeps
     # the node's default (the schema's timeout_us)
     telemetry: str | None = None  # LCM URL: also run `remnant telemetry` into it
+    ids: str = "schema"  # CAN identifier layout of node, plant, bridge and client (--ids)
 
 
 @dataclass
@@ -290,7 +291,7 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
         raise CliFailure(f"cannot create a run folder in {cfg.out}: {exc.strerror or exc}") from None
     say(f"run folder: {out}")
     procs: list[Managed] = []
-    proto = protocol()
+    proto = protocol(cfg.ids)
     t_start = time.monotonic()
     old_term = signal.getsignal(signal.SIGTERM)
 
@@ -308,14 +309,16 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
             procs.append(lg)
             lg.wait_line("remnant log ready", 30)
         if cfg.telemetry:
-            tm = Managed("telemetry", remnant_argv("telemetry", "--bus", cfg.bus, "--lcm-url", cfg.telemetry),
+            tm = Managed("telemetry", remnant_argv("telemetry", "--bus", cfg.bus, "--lcm-url", cfg.telemetry,
+                                       "--ids", cfg.ids),
                          out / "telemetry.log")
             procs.append(tm)
             tm.wait_line("remnant telemetry ready", 30)
             say(f"telemetry: {cfg.bus} -> {cfg.telemetry}")
         plant_argv = remnant_argv("plant", "--bus", cfg.bus, "--nodes", str(cfg.node),
                                   "--channels-per-node", str(cfg.channels), "--a-max", f"{cfg.a_max:g}",
-                                  "--summary-json", str(out / "plant.json"), *cfg.plant_args)
+                                  "--summary-json", str(out / "plant.json"), "--ids", cfg.ids,
+                                  *cfg.plant_args)
         if truth_file:
             plant_argv += ["--truth-out", str(out / "truth.csv")]
         if cfg.unpaced:
@@ -325,7 +328,7 @@ def run_demo(cfg: DemoConfig) -> DemoResult:
         plant.wait_line("remnant plant ready", 60)
         say(plant.text().strip().splitlines()[-1])
         node_argv = [str(binary), "--bus", cfg.bus, "--node", str(cfg.node), "--channels",
-                     str(cfg.channels), "-v"]
+                     str(cfg.channels), "--ids", cfg.ids, "-v"]
         if table is not None:
             node_argv += ["--table", str(table)]
         if cfg.tick_us is not None:

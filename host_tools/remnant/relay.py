@@ -34,6 +34,7 @@ from collections import Counter
 from remnant.argtypes import float_in, interface_name, output_file
 from remnant.can.bus import (CAN_EFF_FLAG, CAN_ERR_FLAG, CANFD_MTU, BusGap, RawSender, is_bus_down,
                              open_bus, recv_records)
+from remnant.can.codec import add_ids_argument
 from remnant.cli import CliError, Parser, one_line
 from remnant.wire import BASE_MASK
 
@@ -57,12 +58,12 @@ class Link:
 
 class Relay:
     def __init__(self, node_bus: str, plant_bus: str, shares: dict[str, float], *, faults_to: str = "both",
-                 seed: int = 1, out=sys.stderr) -> None:
+                 seed: int = 1, ids: str | None = None, out=sys.stderr) -> None:
         from remnant.can.codec import protocol
 
         if sum(shares.values()) > 1.0 + 1e-12:
             raise CliError(f"the fault shares add up to {sum(shares.values()):g} (at most 1)")
-        p = protocol()
+        p = protocol(ids)
         self.shares = dict(shares)
         self.rng = random.Random(seed)
         self.out = out
@@ -171,6 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--faults-to", choices=("both", "plant", "node"), default="both",
                    help="which direction is faulted: DriveSegments to the plant, Measurements to the node, or both")
     p.add_argument("--seed", type=int, default=1, help="random seed of the faults (1)")
+    add_ids_argument(p)
     p.add_argument("--summary-json", type=output_file, help="write the counters as JSON to this file at exit")
     return p
 
@@ -179,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         relay = Relay(args.node_bus, args.plant_bus, {f: getattr(args, f) for f in FAULTS},
-                      faults_to=args.faults_to, seed=args.seed)
+                      faults_to=args.faults_to, seed=args.seed, ids=args.ids)
         relay.install_signal_handlers()
         summary = relay.run(on_ready=lambda: print(
             f"remnant relay ready: {args.node_bus} <-> {args.plant_bus}", flush=True))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import random
+import re
 import signal
 import struct
 import time
@@ -638,3 +639,46 @@ def test_faulty_link_between_node_and_plant(vcan, tmp_path, table, procs, client
         ok = True
     finally:
         RESULTS.append((f"link {fault}", ok))
+
+
+def test_canopen_layout_end_to_end(vcan, tmp_path):
+    """`remnant run --ids canopen --log --telemetry`: node, plant, bridge and client all on the
+    canopen identifiers; every channel converges, nothing is sent at a schema-only identifier
+    that CANopen uses (0x100 TIME, 0x700 heartbeats), and `remnant status --ids canopen` reads a
+    node started with --ids canopen while `--ids schema` ends in a one-line error."""
+    import json
+    import subprocess
+
+    from remnant.can.codec import LAYOUTS
+
+    root = tmp_path / "run"
+    r = subprocess.run(h.remnant_cmd() + ["run", "--bus", vcan, "-o", str(root), "--channels", str(CH),
+                                          "--ids", "canopen", "--log", "--telemetry", "--timeout", "60"],
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-2000:])
+    folder = (root / "latest").resolve()
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["plant"]["unsafe_segments"] == 0
+    ids = Counter(m.arbitration_id & 0x7F0 for m in can.LogReader(str(folder / "run.blf"))
+                  if not m.is_error_frame)
+    co = LAYOUTS["canopen"]
+    for name in ("DriveSegments", "Measurements", "Heartbeat", "ChannelStatus", "CommandAck"):
+        assert ids[co[name]] > 0, (name, ids)
+    assert ids[0x100] == 0 and ids[0x110] == 0 and ids[0x700] == 0 and ids[0x200] == 0, ids
+    tele = (folder / "telemetry.log").read_text()
+    assert re.search(r"remnant telemetry: (\d+) frames, ([1-9]\d*) LCM messages", tele), tele
+    node = h.Proc("node0", [str(h.node_binary()), "--bus", vcan, "--node", "0", "--channels", str(CH),
+                            "--ids", "canopen"], tmp_path / "node.log")
+    try:
+        time.sleep(0.5)
+        ok = subprocess.run(h.remnant_cmd() + ["status", "--bus", vcan, "--ids", "canopen", "--json"],
+                            capture_output=True, text=True, timeout=60)
+        assert ok.returncode == 0 and ok.stdout.count("\n") == CH, ok.stderr
+        bad = subprocess.run(h.remnant_cmd() + ["status", "--bus", vcan, "--json"],
+                             capture_output=True, text=True, timeout=60)
+        # commands and acks share their identifiers in both layouts; the status does not come
+        assert bad.returncode == 1 and bad.stderr.startswith("remnant: error: node 0 on") \
+            and bad.stderr.count("\n") == 1, bad.stderr
+    finally:
+        node.stop()
+    RESULTS.append(("canopen layout", True))

@@ -11,10 +11,17 @@ Everything about layouts comes from the DBC. Two ways to encode/decode:
   cantools on the same DBC. Repeated slots (``Seg0_Channel`` .. ``Seg14_Channel``) are exposed as
   :attr:`FastLayout.slots` (prefix, fields, count).
 
-The node number lives in the low 4 bits of the identifier: ``id = base + node``.
+The node number lives in the low 4 bits of the identifier: ``id = base + node``. The bases are
+the DBC's (layout ``schema``) or, with ``protocol("canopen")`` (the tools' ``--ids canopen``,
+default ``$REMNANT_IDS``), those of the node's ``--ids canopen`` (``firmware/can/src/ids.c``,
+checked against this table by ``tests/python/test_can_ids_layout.py``): clear of CANopen's
+predefined set, NodeError first.
 """
 from __future__ import annotations
 
+import argparse
+import copy
+import os
 import re
 from dataclasses import dataclass
 from functools import lru_cache
@@ -24,6 +31,29 @@ from remnant.can.dbc import load_database
 from remnant.wire import BASE_MASK, MAX_NODES, NODE_MASK
 
 _SLOT_RE = re.compile(r"^([A-Za-z]+?)(\d+)_(\w+)$")
+
+IDS_ENV = "REMNANT_IDS"
+#: identifier bases (node 0) per layout; None: the DBC's own
+LAYOUTS: dict[str, dict[str, int] | None] = {
+    "schema": None,
+    "canopen": {"NodeError": 0x010, "NodeCommand": 0x020, "CommandAck": 0x030, "SetTargets": 0x040,
+                "SecuredCommand": 0x050, "SecuredTargets": 0x060, "DriveSegments": 0x680,
+                "Measurements": 0x690, "ChannelStatus": 0x6A0, "Heartbeat": 0x780},
+}
+
+
+def ids_layout(text: str) -> str:
+    """argparse type of ``--ids``: a layout name."""
+    if text not in LAYOUTS:
+        raise argparse.ArgumentTypeError(f"unknown identifier layout {text!r} (schema or canopen)")
+    return text
+
+
+def add_ids_argument(p) -> None:
+    """``--ids schema|canopen``: the node's identifier layout (default ``$REMNANT_IDS`` or schema)."""
+    p.add_argument("--ids", type=ids_layout, default=os.environ.get(IDS_ENV, "schema"), metavar="LAYOUT",
+                   help="CAN identifier layout of the node(s): schema (the DBC's) or canopen (as "
+                        "remnant-node --ids canopen); default $REMNANT_IDS or schema")
 
 
 class Decoded(NamedTuple):
@@ -199,8 +229,16 @@ class FastLayout:
 class Protocol:
     """The messages of the DBC, addressed by name and node."""
 
-    def __init__(self, db=None) -> None:
+    def __init__(self, db=None, layout: str = "schema") -> None:
         self.db = db if db is not None else load_database()
+        self.layout = layout
+        bases = LAYOUTS[ids_layout_checked(layout)]
+        if bases is not None:  # a copy: the cached DBC stays the schema's
+            self.db = copy.deepcopy(self.db)
+            for m in self.db.messages:
+                if m.name not in bases:
+                    raise ValueError(f"layout {layout} has no identifier for {m.name}")
+                m.frame_id = bases[m.name]
         self._by_base = {m.frame_id: m for m in self.db.messages}
         self._by_name = {m.name: m for m in self.db.messages}
         for m in self.db.messages:
@@ -304,8 +342,19 @@ class Protocol:
         return [{f: signals[f"{lay.slot_prefix}{i}_{f}"] for f in lay.slot_fields} for i in range(n)]
 
 
-@lru_cache(maxsize=1)
-def protocol() -> Protocol:
-    """The protocol of the installed/source DBC (cached)."""
-    return Protocol()
+def ids_layout_checked(layout: str) -> str:
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown identifier layout {layout!r} (schema or canopen)")
+    return layout
+
+
+def protocol(layout: str | None = None) -> Protocol:
+    """The protocol of the installed/source DBC in an identifier layout (default
+    ``$REMNANT_IDS`` or schema; cached per layout)."""
+    return _protocol(layout or os.environ.get(IDS_ENV, "schema"))
+
+
+@lru_cache(maxsize=4)
+def _protocol(layout: str) -> Protocol:
+    return Protocol(layout=layout)
 

@@ -29,6 +29,9 @@ def add_bus_args(p: argparse.ArgumentParser, *, node: bool = True) -> None:
     p.add_argument("--timeout", type=seconds, default=0.5,
                    help="seconds to wait for the node's answer (default 0.5)")
     p.add_argument("--interface", default="socketcan", help=argparse.SUPPRESS)
+    from remnant.can.codec import add_ids_argument
+
+    add_ids_argument(p)
 
 
 def add_channel_args(p: argparse.ArgumentParser, *, required: bool = False) -> None:
@@ -64,7 +67,7 @@ def connect(args, nodes=None):
     nodes = [args.node] if nodes is None else list(nodes)
     for n in nodes:
         check_node(n)
-    proto = protocol()
+    proto = protocol(args.ids)
     filters = operator_filters(proto, nodes)
     if args.interface == "socketcan":
         bus = open_bus(args.bus, can_filters=filters)

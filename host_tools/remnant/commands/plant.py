@@ -28,6 +28,9 @@ HELP = "run the simulated plant node (Preisach actuators + sensor) for one or mo
 
 
 def add_arguments(p):
+    from remnant.can.codec import add_ids_argument
+
+    add_ids_argument(p)
     p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"), help="CAN FD interface")
     p.add_argument("--nodes", type=node_list, default="0", help="firmware nodes served, e.g. 0,1,2,3 (default 0)")
     p.add_argument("--channels-per-node", type=channels_count, default=256, help="channels of each node (256)")
@@ -119,7 +122,7 @@ def run(args):
     if args.coupling and not hasattr(plant, "schedule"):
         raise CliFailure("the sim extension predates the time-true coupling (no BatchPlant.schedule); "
                          "run scripts/setup to rebuild it")
-    proto = protocol()
+    proto = protocol(args.ids)
     lost = set(args.sensor_lost)
     publish = None
     if args.lcm_url:

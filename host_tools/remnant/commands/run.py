@@ -45,6 +45,9 @@ def add_arguments(p):
     p.add_argument("--log", action="store_true", help="also log the bus to the run folder's run.blf")
     p.add_argument("--telemetry", nargs="?", const=DEFAULT_URL, default=None, metavar="URL", type=lcm_url,
                    help=f"also run `remnant telemetry` into this LCM URL (default {DEFAULT_URL})")
+    from remnant.can.codec import add_ids_argument
+
+    add_ids_argument(p)
     p.add_argument("--plant-arg", action="append", default=[], metavar="ARG",
                    help="extra argument for `remnant plant` (repeatable), e.g. --plant-arg=--coupling=0.02")
 
@@ -66,7 +69,7 @@ def run(args):
                      law=args.law, zernike="{},{}".format(*args.zernike), amplitude=args.amplitude,
                      offset=args.offset, timeout=args.timeout, unpaced=args.unpaced,
                      log=args.log, plant_args=list(args.plant_arg), telemetry=args.telemetry,
-                     measurement_timeout_ms=args.measurement_timeout_ms)
+                     measurement_timeout_ms=args.measurement_timeout_ms, ids=args.ids)
     res = run_demo(cfg)
     print_summary(res)
     return 0 if res.converged == len(res.rows) and not res.summary["timed_out"] else 1

@@ -29,6 +29,9 @@ Ctrl-C (or SIGTERM) stops the bridge.
 
 
 def add_arguments(p):
+    from remnant.can.codec import add_ids_argument
+
+    add_ids_argument(p)
     p.add_argument("--bus", type=interface_name, default=os.environ.get("REMNANT_BUS", "vcan0"),
                    help="CAN FD interface to listen to (default $REMNANT_BUS or vcan0)")
     p.add_argument("--lcm-url", type=lcm_url, default=os.environ.get("LCM_DEFAULT_URL", DEFAULT_URL),
@@ -68,7 +71,9 @@ def run(args):
     lc = open_lcm(args.lcm_url)
     pub = Publisher(lc, args.lcm_url)
     load = BusLoad(args.bitrate, args.data_bitrate)
-    bridge = Bridge(pub, bus_load=load.take)
+    from remnant.can.codec import protocol
+
+    bridge = Bridge(pub, bus_load=load.take, proto=protocol(args.ids))
     bus = open_bus(args.bus, rcvbuf=4 << 20)
 
     stop = []
