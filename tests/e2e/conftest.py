@@ -17,6 +17,8 @@ import pytest
 
 from remnant.can.bus import socketcan_error
 
+import helpers
+
 # --------------------------------------------------------------------------- SocketCAN
 
 #: CAN interface the e2e tests use (created by tests/e2e/vm/run with mtu 72, txqueuelen 1000).
@@ -37,3 +39,21 @@ def require_socketcan() -> None:
 def vcan() -> str:
     """Name of the CAN FD interface to use (default vcan0)."""
     return VCAN
+
+
+# --------------------------------------------------------------------------- node processes
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory):
+    """A uniform model table blob for remnant-node (built once per test module)."""
+    return helpers.build_table(tmp_path_factory.mktemp("table") / "table.bin")
+
+
+@pytest.fixture
+def procs():
+    """Processes a test starts (append them): stopped in reverse order afterwards."""
+    started = []
+    yield started
+    for p in reversed(started):
+        p.stop()

@@ -16,19 +16,6 @@ pytestmark = pytest.mark.skipif(not h.node_binary().exists(),
                                 reason=f"{h.node_binary()} not built (scripts/setup)")
 
 
-@pytest.fixture(scope="module")
-def table(tmp_path_factory):
-    return h.build_table(tmp_path_factory.mktemp("table") / "table.bin")
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop()
-
-
 def converged_all(rows, p):
     tol = PARAMS["tol"].default  # the node's default tolerance
     return all(r["stop_reason"] == StopReason.CONVERGED for r in rows) and \

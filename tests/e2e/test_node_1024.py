@@ -35,19 +35,6 @@ def node_binary() -> Path:
     return b
 
 
-@pytest.fixture(scope="module")
-def table(tmp_path_factory):
-    return h.build_table(tmp_path_factory.mktemp("table") / "table.bin")
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop()
-
-
 def run_node(vcan, tmp_path, table, procs, binary, targets, status_each_iteration=None,
              timeout_s=240.0):
     """Plant + one 1024-channel node; targets, START, every frame watched until the node's
