@@ -98,8 +98,10 @@ int rm_model_rho_unlearned(const rm_model_t *m, int32_t A, int reset_sign, int32
 int rm_model_drho(const rm_model_t *m, int32_t A, int reset_sign, int32_t *slope);
 
 /* rho^-1(y): the smallest |A| on the reachable side with rho(A) >= y (reset_sign -1) or
- * rho(A) <= y (+1), by integer bisection to 1 LSB; clamped to the side's end when y is out of
- * the reachable range. */
+ * rho(A) <= y (+1), to 1 LSB; clamped to the side's end when y is out of the reachable range.
+ * The answer of an integer bisection of rho over the side (test_model checks it is the same to
+ * the LSB), found from the grid cell holding y (node values from the table alone), linear in
+ * the cell, then checked and bracketed on the exact rho: ~6 evaluations of rho instead of ~23. */
 int rm_model_rho_inv(const rm_model_t *m, int32_t y, int reset_sign, int32_t *A);
 
 /* The normalized Everett function E(alpha, beta) of the table (Q1.30), alpha >= beta,
