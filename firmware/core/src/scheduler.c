@@ -2,12 +2,17 @@
  * updates, due segments round robin, free amplifiers granted round robin; rm_core_next_due. */
 #include "core_internal.h"
 
-/* ceil(|to - from| / slew) + settle_us, in us (64-bit: |to - from| * 1000 exceeds 32 bits). */
+/* ceil(|to - from| / slew) + settle_us, in us. |to - from| is in 1/2048 V and slew in V/ms, so
+ * the duration is dv * 1000 / (2048 slew) = dv * 125 / (256 slew) exactly: 32 bits suffice for
+ * |to - from| <= 2 RM_A_MAX_LIMIT (both ends within +-A_max), with no 64-bit division helper on
+ * a 32-bit MCU. */
+_Static_assert(RM_VOLT_ONE == 2048, "seg_duration's 125 / 256 is 1000 / RM_VOLT_ONE");
+_Static_assert(2ULL * RM_A_MAX_LIMIT * 125U + 256ULL * 65535U < (1ULL << 32), "seg_duration fits 32 bits");
 static uint32_t seg_duration(const rm_core_t *c, int32_t from, int32_t to)
 {
-    const uint64_t dv = (uint64_t)(from > to ? (int64_t)from - to : (int64_t)to - from);
-    const uint64_t den = (uint64_t)RM_VOLT_ONE * c->cfg.slew;
-    return (uint32_t)((dv * 1000U + den - 1U) / den) + c->cfg.settle_us;
+    const uint32_t dv = (uint32_t)(from > to ? from - to : to - from);
+    const uint32_t den = 256U * c->cfg.slew;
+    return (dv * 125U + den - 1U) / den + c->cfg.settle_us;
 }
 
 void rm_sched_emit(rm_core_t *c, uint16_t i, uint32_t now, int32_t v, uint8_t measure, rm_segment_t *out)
