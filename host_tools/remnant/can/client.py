@@ -19,7 +19,9 @@ the caller's deadline; sending: up to 10 s), then the client carries on. Two sen
 node's Heartbeat (two nodes set to one number) raise :class:`DuplicateNode`: every heartbeat of
 a node is put on a track of consistent uptimes (the uptime grows with the host's clock, within
 0.5 s, and the channel count stays); a heartbeat on an older track after a newer one started
-means two senders (a restarted node opens a new track and the old one stays silent).
+means two senders (a restarted node opens a new track and the old one stays silent; a frame
+sent after a track's last one but delivered late, e.g. a node's retry after the bus was down, is
+that track's).
 """
 from __future__ import annotations
 
@@ -94,11 +96,18 @@ class HeartbeatTracks:
         """Record a heartbeat received at ``now`` (s, the kernel's receive timestamp, so frames
         read late from the socket queue are not misjudged); returns (uptime of the other sender, this one) when two interleave."""
         tracks = [t for t in self.tracks.get(node, []) if now - t[0] < self.FORGET_S]
-        hit, best = None, self.SLACK_MS
+        hit, best, late = None, self.SLACK_MS, False
         for i, t in enumerate(tracks):  # the closest consistent track
-            off = abs((uptime_ms - t[1] - (now - t[0]) * 1000.0 + 2**31) % 2**32 - 2**31)
-            if t[2] == channels and off <= best:
-                hit, best = i, off
+            off = (uptime_ms - t[1] - (now - t[0]) * 1000.0 + 2**31) % 2**32 - 2**31
+            if t[2] != channels:
+                continue
+            if abs(off) <= best:
+                hit, best = i, abs(off)
+            elif off < 0 and 0 < (uptime_ms - t[1]) % 2**32 < 2**31:
+                late = True  # sent after the track's last one, delivered late (a node's retry after a gap)
+        if hit is None and late:
+            self.tracks[node] = tracks
+            return None
         clash = None
         if hit is None:
             tracks.append([now, uptime_ms, channels])
