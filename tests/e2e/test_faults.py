@@ -65,19 +65,6 @@ def fuzz_figures() -> str:
     return ", ".join(f"{r[0]} {int(r[1]):,} executions {r[5]} findings" for r in rows) or "no figures"
 
 
-@pytest.fixture(scope="module")
-def table(tmp_path_factory):
-    return h.build_table(tmp_path_factory.mktemp("table") / "table.bin")
-
-
-@pytest.fixture
-def procs():
-    started = []
-    yield started
-    for p in reversed(started):
-        p.stop()
-
-
 @pytest.fixture
 def client(vcan):
     bus = open_bus(vcan, rcvbuf=8 << 20)
