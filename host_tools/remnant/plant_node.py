@@ -48,7 +48,6 @@ retries.
 """
 from __future__ import annotations
 
-import errno
 import select
 import signal
 import socket
@@ -56,12 +55,11 @@ import struct
 import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from remnant.can.bus import (CAN_EFF_FLAG, CAN_RTR_FLAG, CANFD_MTU, RawSender, kernel_filters,
-                             pack_fd, recv_records)
+from remnant.can.bus import (BUS_DOWN_ERRNOS, CAN_EFF_FLAG, CAN_RTR_FLAG, CANFD_MTU, RawSender,
+                             interface_up, kernel_filters, pack_fd, recv_records)
 from remnant.can.codec import Protocol, protocol
 from remnant.can.pacing import BusClock
 from remnant.plant_limits import DEFAULT_MAX_SLEW, slew_applied, slew_violations
@@ -489,17 +487,6 @@ class BusDown(Exception):
     """The CAN interface went down (ENETDOWN on a socket)."""
 
 
-_BUS_DOWN_ERRNOS = (errno.ENETDOWN,)
-
-
-def interface_up(channel: str) -> bool:
-    """IFF_UP of the interface (sysfs); False when it is gone or unreadable."""
-    try:
-        return bool(int((Path("/sys/class/net") / channel / "flags").read_text(), 16) & 0x1)
-    except (OSError, ValueError):
-        return False
-
-
 class PlantNode:
     """The I/O loop around a :class:`PlantServer` on an open python-can socketcan bus: pacing,
     due answers, stats lines, the amplifier watchdog, the truth (file on exit and SIGUSR1, LCM
@@ -597,7 +584,7 @@ class PlantNode:
         try:
             self.tx.send_raw(pack_fd(can_id, payload))
         except OSError as exc:
-            if exc.errno in _BUS_DOWN_ERRNOS:
+            if exc.errno in BUS_DOWN_ERRNOS:
                 self.server.stats.answers_dropped += 1
                 raise BusDown(f"send: {exc.strerror}") from None
             raise
@@ -652,7 +639,7 @@ class PlantNode:
             except (BlockingIOError, InterruptedError):
                 continue
             except OSError as exc:
-                if exc.errno in _BUS_DOWN_ERRNOS:
+                if exc.errno in BUS_DOWN_ERRNOS:
                     raise BusDown(f"receive: {exc.strerror}") from None
                 raise
             for level, typ, cdata in anc:
@@ -703,7 +690,7 @@ class PlantNode:
         try:
             recs = recv_records(self.other, 0.0, max_frames=1024)
         except OSError as exc:
-            if exc.errno in _BUS_DOWN_ERRNOS:
+            if exc.errno in BUS_DOWN_ERRNOS:
                 raise BusDown(f"receive: {exc.strerror}") from None
             raise
         for rec in recs:

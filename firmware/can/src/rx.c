@@ -97,28 +97,38 @@ static int execute(rm_can_glue_t *g, rm_core_t *core, const rm_command_t *cmd, i
     return r;
 }
 
+/* A command frame of the wrong length: counted, and answered with a negative ack when Opcode
+ * and Seq are readable, else with a NodeError naming the frame's identifier. */
+static int command_bad_length(rm_can_glue_t *g, const uint8_t *data, uint8_t len, uint32_t id)
+{
+    g->count.rx_malformed++;
+    if (len >= 2U) {
+        (void)rm_can_q_ack(g, data[1], data[0], -RM_CAN_ERR_BAD_LENGTH, len);
+    } else {
+        (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE, id);
+    }
+    return -RM_CAN_ERR_BAD_LENGTH;
+}
+
+/* The core's command from a NodeCommand or SecuredCommand (the same fields by name). */
+#define COMMAND_OF(m)                                                                              \
+    ((rm_command_t){.opcode = (m).opcode,                                                          \
+                    .seq = (m).seq,                                                                \
+                    .channel_first = (m).channel_first,                                            \
+                    .channel_count = (m).channel_count,                                            \
+                    .law = (m).law,                                                                \
+                    .param_id = (m).param_id,                                                      \
+                    .value = (m).value})
+
 static int on_command(rm_can_glue_t *g, rm_core_t *core, const uint8_t *data, uint8_t len)
 {
     rm_wire_node_command_t m;
 
     if (len != RM_WIRE_NODE_COMMAND_LENGTH) {
-        g->count.rx_malformed++;
-        if (len >= 2U) { /* Opcode and Seq are readable: answer with a negative ack */
-            (void)rm_can_q_ack(g, data[1], data[0], -RM_CAN_ERR_BAD_LENGTH, len);
-        } else {
-            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE,
-                                 rm_can_id(RM_WIRE_NODE_COMMAND_BASE, g->node));
-        }
-        return -RM_CAN_ERR_BAD_LENGTH;
+        return command_bad_length(g, data, len, rm_can_id(RM_WIRE_NODE_COMMAND_BASE, g->node));
     }
     (void)rm_wire_node_command_unpack(&m, data, len);
-    const rm_command_t cmd = {.opcode = m.opcode,
-                              .seq = m.seq,
-                              .channel_first = m.channel_first,
-                              .channel_count = m.channel_count,
-                              .law = m.law,
-                              .param_id = m.param_id,
-                              .value = m.value};
+    const rm_command_t cmd = COMMAND_OF(m);
     return execute(g, core, &cmd, 0);
 }
 
@@ -129,13 +139,7 @@ static int on_secured_command(rm_can_glue_t *g, rm_core_t *core, uint32_t id, co
     uint8_t frame[RM_WIRE_SECURED_COMMAND_LENGTH];
 
     if (len != RM_WIRE_SECURED_COMMAND_LENGTH) {
-        g->count.rx_malformed++;
-        if (len >= 2U) {
-            (void)rm_can_q_ack(g, data[1], data[0], -RM_CAN_ERR_BAD_LENGTH, len);
-        } else {
-            (void)rm_can_q_error(g, -RM_CAN_ERR_BAD_LENGTH, RM_WIRE_CHANNEL_NONE, id);
-        }
-        return -RM_CAN_ERR_BAD_LENGTH;
+        return command_bad_length(g, data, len, id);
     }
     (void)rm_wire_secured_command_unpack(&m, data, len);
     const uint32_t mac = m.mac;
@@ -146,13 +150,7 @@ static int on_secured_command(rm_can_glue_t *g, rm_core_t *core, uint32_t id, co
         (void)rm_can_q_ack(g, m.seq, m.opcode, a, a == -RM_CAN_ERR_REPLAYED ? (int32_t)g->freshness : 0);
         return a;
     }
-    const rm_command_t cmd = {.opcode = m.opcode,
-                              .seq = m.seq,
-                              .channel_first = m.channel_first,
-                              .channel_count = m.channel_count,
-                              .law = m.law,
-                              .param_id = m.param_id,
-                              .value = m.value};
+    const rm_command_t cmd = COMMAND_OF(m);
     return execute(g, core, &cmd, 1);
 }
 
